@@ -1,0 +1,44 @@
+"""sb3_colregs: a Stable-Baselines3 extension for COLREGs-compliant autonomous ship navigation.
+
+Implements Chen et al., "D* Lite and Transformer-Enhanced SAC: A Hybrid Reinforcement Learning
+Framework for COLREGs-Compliant Autonomous Navigation in Dynamic Maritime Environments",
+J. Mar. Sci. Eng. 2025, 13(8), 1498.
+
+The environments are registered here, at module top level, so that ``gymnasium.make`` works in
+subprocess (forkserver/spawn) workers that only ``import sb3_colregs``. Heavy learning classes
+(torch, SB3) are imported lazily on first attribute access.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+from gymnasium.envs.registration import register, registry
+
+__version__ = "0.1.0"
+
+_ENTRY = "sb3_colregs.envs.nav:ColregsNavEnv"
+_ENVS: dict[str, dict[str, Any]] = {
+    "ColregsNav-v0": {},
+    "ColregsStatic-v0": {"scenario": "static"},
+    "ColregsDynamic-v0": {"scenario": "dynamic"},
+    "ColregsCrossing-v0": {"scenario": "crossing"},
+    "ColregsImazu-v0": {"scenario": "imazu"},
+}
+for _env_id, _kwargs in _ENVS.items():
+    if _env_id not in registry:
+        register(id=_env_id, entry_point=_ENTRY, kwargs=_kwargs)
+
+_LAZY = {
+    "TESAC": "sb3_colregs.tesac",
+    "TEFeaturesExtractor": "sb3_colregs.nn",
+}
+
+__all__ = ["TESAC", "TEFeaturesExtractor", "__version__"]
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'sb3_colregs' has no attribute {name!r}")

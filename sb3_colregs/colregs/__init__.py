@@ -1,0 +1,1 @@
+"""colregs subpackage."""
