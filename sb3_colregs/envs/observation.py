@@ -1,0 +1,223 @@
+"""Observation builder: the per-frame graph of vessels plus the own-ship (ego) vector, stacked over a window.
+
+Layout (``DESIGN.md``): a ``Dict`` of dense padded arrays, window of k frames, oldest first.
+
+* ``nodes`` (k, N_max, F): row 0 = own ship, then the targets inside the sensor range, nearest first; columns
+  :data:`~sb3_colregs.envs.graph_features.NODE_FEATURES` (positions and velocities in the own-ship body frame).
+* ``mask`` (k, N_max): 1 for a real vessel.
+* ``rules`` (k, N_max, 6): one-hot latched responsibility code (:class:`~sb3_colregs.colregs.Encounter`) of the
+  own ship towards each target (row 0 and padding all zeros).
+* ``ego`` (k, F_ego): columns :data:`EGO_FEATURES` — own motion, guidance from the global plan, the goal, the
+  static layer as ranges to land in sectors around the bow, and the current.
+
+At reset the window is filled with copies of the first frame; each step it slides by one. Every returned
+array is freshly allocated (never a view of internal state).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from gymnasium import spaces
+
+from sb3_colregs.envs.graph_features import IDX, LEN_SCALE, N_NODE_FEATURES, POS_SCALE, VEL_SCALE
+
+N_RULES = 6
+GOAL_SCALE = 10_000.0  # m
+CTE_SCALE = 200.0  # m
+CTE_CLIP = 5.0  # in CTE_SCALE units
+
+
+def ego_feature_names(n_lookahead: int, n_sectors: int) -> tuple[str, ...]:
+    """Names of the ego columns for a given number of look-ahead waypoints and land sectors."""
+    names = ["sog", "yaw_rate", "rudder", "speed_cmd", "cte", "cos_heading_error", "sin_heading_error"]
+    for i in range(n_lookahead):
+        names += [f"wp{i}_x", f"wp{i}_y"]
+    names += ["goal_distance", "cos_goal_bearing", "sin_goal_bearing"]
+    names += [f"land_{i}" for i in range(n_sectors)]
+    names += ["current_x", "current_y", "time_left"]
+    return tuple(names)
+
+
+class ObservationBuilder:
+    """Builds frames and keeps the sliding window.
+
+    :param window: k, number of stacked frames.
+    :param max_vessels: N_max, own ship included.
+    :param n_lookahead: look-ahead waypoints of the global path in ``ego``.
+    :param n_sectors: land-range sectors around the bow in ``ego``.
+    :param land_range: maximum land range in m (ranges are divided by it).
+    :param sensor_range: targets farther than this (m) are not observed (paper: radar 5 km).
+    """
+
+    def __init__(
+        self,
+        window: int = 10,
+        max_vessels: int = 8,
+        n_lookahead: int = 3,
+        n_sectors: int = 12,
+        land_range: float = 2000.0,
+        sensor_range: float = 5000.0,
+    ) -> None:
+        if window < 1:
+            raise ValueError(f"window must be >= 1, got {window}")
+        if max_vessels < 2:
+            raise ValueError(f"max_vessels must be >= 2 (own ship + one target), got {max_vessels}")
+        if n_lookahead < 1 or n_sectors < 1:
+            raise ValueError("n_lookahead and n_sectors must be >= 1")
+        if not (land_range > 0 and sensor_range > 0):
+            raise ValueError("land_range and sensor_range must be > 0")
+        self.window = window
+        self.max_vessels = max_vessels
+        self.n_lookahead = n_lookahead
+        self.n_sectors = n_sectors
+        self.land_range = land_range
+        self.sensor_range = sensor_range
+        self.ego_names = ego_feature_names(n_lookahead, n_sectors)
+        self.ego_dim = len(self.ego_names)
+        self._window: dict[str, np.ndarray] = {}
+
+    @property
+    def observation_space(self) -> spaces.Dict:
+        """The ``Dict`` observation space."""
+        k, n = self.window, self.max_vessels
+        return spaces.Dict(
+            {
+                "nodes": spaces.Box(-np.inf, np.inf, (k, n, N_NODE_FEATURES), np.float32),
+                "mask": spaces.Box(0.0, 1.0, (k, n), np.float32),
+                "rules": spaces.Box(0.0, 1.0, (k, n, N_RULES), np.float32),
+                "ego": spaces.Box(-np.inf, np.inf, (k, self.ego_dim), np.float32),
+            }
+        )
+
+    def frame(
+        self,
+        position: np.ndarray,
+        heading: np.ndarray,
+        velocity: np.ndarray,
+        sog: np.ndarray,
+        length: np.ndarray,
+        roles: np.ndarray,
+        ego: np.ndarray,
+    ) -> dict[str, np.ndarray]:
+        """One frame from the vessel states (row 0 = own ship).
+
+        :param position: (N, 2) ground positions (north, east), m.
+        :param heading: (N,) headings, rad.
+        :param velocity: (N, 2) ground velocities, m/s.
+        :param sog: (N,) speeds over ground, m/s.
+        :param length: (N,) lengths, m.
+        :param roles: (N−1,) latched ``Encounter`` codes towards each target.
+        :param ego: (F_ego,) ego vector (see :meth:`ego_vector`).
+        :return: dict of float32 arrays ``nodes`` (N_max, F), ``mask`` (N_max,), ``rules`` (N_max, 6), ``ego``.
+        """
+        c, s = np.cos(heading[0]), np.sin(heading[0])
+        dp = position - position[0]
+        rng = np.hypot(dp[:, 0], dp[:, 1])
+        # Nearest targets inside the sensor range, at most N_max − 1 of them.
+        seen = np.flatnonzero(rng[1:] <= self.sensor_range) + 1
+        if seen.size > self.max_vessels - 1:
+            seen = seen[np.argsort(rng[seen], kind="stable")[: self.max_vessels - 1]]
+        else:
+            seen = seen[np.argsort(rng[seen], kind="stable")]
+        rows = np.concatenate(([0], seen))
+        m = rows.size
+
+        nodes = np.zeros((self.max_vessels, N_NODE_FEATURES), np.float32)
+        d, v = dp[rows], velocity[rows]
+        nodes[:m, IDX["x"]] = (d[:, 0] * c + d[:, 1] * s) / POS_SCALE
+        nodes[:m, IDX["y"]] = (d[:, 1] * c - d[:, 0] * s) / POS_SCALE
+        nodes[:m, IDX["vx"]] = (v[:, 0] * c + v[:, 1] * s) / VEL_SCALE
+        nodes[:m, IDX["vy"]] = (v[:, 1] * c - v[:, 0] * s) / VEL_SCALE
+        rel = heading[rows] - heading[0]
+        nodes[:m, IDX["cos_psi"]] = np.cos(rel)
+        nodes[:m, IDX["sin_psi"]] = np.sin(rel)
+        nodes[:m, IDX["speed"]] = sog[rows] / VEL_SCALE
+        nodes[0, IDX["is_own"]] = 1.0
+        nodes[1:m, IDX["is_target"]] = 1.0
+        nodes[:m, IDX["length"]] = length[rows] / LEN_SCALE
+
+        mask = np.zeros(self.max_vessels, np.float32)
+        mask[:m] = 1.0
+        rules = np.zeros((self.max_vessels, N_RULES), np.float32)
+        codes = roles[seen - 1]
+        has_role = codes > 0
+        rules[np.arange(1, m)[has_role], codes[has_role]] = 1.0
+        return {"nodes": nodes, "mask": mask, "rules": rules, "ego": ego.astype(np.float32)}
+
+    def ego_vector(
+        self,
+        *,
+        own_position: np.ndarray,
+        own_heading: float,
+        sog: float,
+        yaw_rate_frac: float,
+        rudder_frac: float,
+        speed_cmd_frac: float,
+        cte: float,
+        heading_error: float,
+        waypoints: np.ndarray,
+        goal: np.ndarray,
+        land_ranges: np.ndarray,
+        current: np.ndarray,
+        time_left_frac: float,
+    ) -> np.ndarray:
+        """The ego vector laid out as :attr:`ego_names` (float64; cast in :meth:`frame`).
+
+        :param own_position: (2,) own position, m.
+        :param own_heading: own heading, rad.
+        :param sog: own speed over ground, m/s.
+        :param yaw_rate_frac: r / r_max.
+        :param rudder_frac: δ / δ_max.
+        :param speed_cmd_frac: last speed command mapped to [−1, 1].
+        :param cte: signed cross-track error, m (+ = starboard of the path).
+        :param heading_error: path course − heading, rad.
+        :param waypoints: (n_lookahead, 2) next waypoints (north, east), m; repeat the last one if fewer.
+        :param goal: (2,) goal position, m.
+        :param land_ranges: (n_sectors,) range to land per sector, m.
+        :param current: (2,) current at the own ship (north, east), m/s.
+        :param time_left_frac: remaining fraction of the time limit.
+        """
+        c, s = np.cos(own_heading), np.sin(own_heading)
+        out = np.empty(self.ego_dim)
+        out[0] = sog / VEL_SCALE
+        out[1] = yaw_rate_frac
+        out[2] = rudder_frac
+        out[3] = speed_cmd_frac
+        out[4] = np.clip(cte / CTE_SCALE, -CTE_CLIP, CTE_CLIP)
+        out[5] = np.cos(heading_error)
+        out[6] = np.sin(heading_error)
+        w = waypoints - own_position
+        k = 7 + 2 * self.n_lookahead
+        out[7:k:2] = np.clip((w[:, 0] * c + w[:, 1] * s) / POS_SCALE, -GOAL_SCALE / POS_SCALE, GOAL_SCALE / POS_SCALE)
+        out[8:k:2] = np.clip((w[:, 1] * c - w[:, 0] * s) / POS_SCALE, -GOAL_SCALE / POS_SCALE, GOAL_SCALE / POS_SCALE)
+        g = goal - own_position
+        dist = float(np.hypot(g[0], g[1]))
+        out[k] = min(dist, 2 * GOAL_SCALE) / GOAL_SCALE
+        if dist > 1e-9:
+            out[k + 1] = (g[0] * c + g[1] * s) / dist
+            out[k + 2] = (g[1] * c - g[0] * s) / dist
+        else:
+            out[k + 1], out[k + 2] = 1.0, 0.0
+        k += 3
+        out[k : k + self.n_sectors] = np.minimum(land_ranges, self.land_range) / self.land_range
+        k += self.n_sectors
+        out[k] = (current[0] * c + current[1] * s) / VEL_SCALE
+        out[k + 1] = (current[1] * c - current[0] * s) / VEL_SCALE
+        out[k + 2] = time_left_frac
+        return out
+
+    def reset(self, frame: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """Start a window with k copies of ``frame``; returns a fresh observation."""
+        self._window = {key: np.repeat(val[None], self.window, axis=0) for key, val in frame.items()}
+        return {key: val.copy() for key, val in self._window.items()}
+
+    def push(self, frame: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """Slide the window by one frame; returns a fresh observation (new arrays each call)."""
+        if not self._window:
+            raise RuntimeError("ObservationBuilder.push called before reset")
+        out = {}
+        for key, val in frame.items():
+            win = np.concatenate((self._window[key][1:], val[None]), axis=0)
+            self._window[key] = win
+            out[key] = win.copy()
+        return out

@@ -1,0 +1,166 @@
+"""Reward of the ColregsNav environments (Chen et al. 2025, Sec. 3.4.1).
+
+``R = α·R_safety + β·R_compliance + γ·R_efficiency`` with α = 1.5, β = 1.0, γ = 0.3 (paper defaults).
+
+Safety
+    ``−C_coll`` on a collision with a vessel or land. Otherwise, for every target at risk (closing,
+    TCPA > 0, inside the COLREGs range), ``−exp(1 − DCPA/D_safe)`` when ``0 ≤ DCPA ≤ D_safe`` and 0 beyond,
+    summed over targets. This is the paper's shape; note ``exp(1 − x)`` is bounded on [0, 1]: each target
+    contributes a value in [−e, −1] inside D_safe (−e at DCPA 0), so the term is bounded by ``−M·e`` for M
+    targets, and it jumps from −1 to 0 when DCPA crosses D_safe (we keep the paper's discontinuity: it marks the
+    safe-distance boundary sharply).
+Compliance (per target with a latched role; Δχ = own course change since the role was latched, positive to
+starboard, ΔU/U = relative speed change)
+    * head-on and crossing give-way (Rules 14, 15, 16): ``C_gw · clip(Δχ/Δχ_ref, −1, 1)`` — a starboard turn is
+      rewarded, a port turn penalised;
+    * overtaking give-way (Rules 13, 16): ``C_ot · min(1, |Δχ|/Δχ_ref)`` — any clear course change;
+    * stand-on roles (Rule 17): ``−C_so · min(1, |Δχ|/Δχ_ref + |ΔU/U|/ΔU_ref)``; the penalty is waived once the
+      give-way ship has clearly failed to act (range inside the stage-3 range and DCPA below D_safe: Rule 17(a)(ii));
+    * 0 without risk. Δχ_ref = 30° is the Rule 8 "readily apparent" course change (``reference/colregs.md``).
+Efficiency
+    goal progress ``(d(t−1) − d(t))/progress_scale`` − ``C_path·|CTE|/cte_scale`` − ``C_control·(|δ|/δ_max +
+    |U'|/a_max)`` + ``R_goal`` on arrival. The paper writes the control-effort term multiplied by the cross-track
+    error, which makes the effort free on the path; we read it as a typo and penalise effort everywhere.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields
+
+import numpy as np
+
+from sb3_colregs.colregs import Encounter
+
+
+@dataclass(frozen=True)
+class RewardConfig:
+    """Weights and constants of the reward; every field is validated (finite, non-negative).
+
+    :param alpha: weight of the safety term (paper: 1.5).
+    :param beta: weight of the compliance term (paper: 1.0).
+    :param gamma: weight of the efficiency term (paper: 0.3).
+    :param c_collision: C_coll, penalty for a collision or grounding.
+    :param d_safe: D_safe in m, the DCPA below which the safety penalty applies.
+    :param c_give_way: C_gw, scale of the give-way course-change reward.
+    :param c_overtake: C_ot, scale of the overtaking course-change reward.
+    :param c_stand_on: C_so, scale of the stand-on deviation penalty.
+    :param course_change_ref: Δχ_ref in rad (Rule 8: 30°).
+    :param speed_change_ref: ΔU_ref as a fraction of the speed at latching (Rule 8: 0.5).
+    :param stage3_range: range in m inside which a stand-on ship may act (small-craft stage 3: 1100 m).
+    :param progress_scale: metres of goal progress per unit reward.
+    :param c_path: C_path, penalty per ``cte_scale`` metres of cross-track error.
+    :param cte_scale: metres of cross-track error per unit of path penalty.
+    :param c_control: C_control, control-effort penalty.
+    :param r_goal: terminal reward on reaching the goal.
+    """
+
+    alpha: float = 1.5
+    beta: float = 1.0
+    gamma: float = 0.3
+    c_collision: float = 100.0
+    d_safe: float = 200.0
+    c_give_way: float = 0.5
+    c_overtake: float = 0.5
+    c_stand_on: float = 0.5
+    course_change_ref: float = math.radians(30.0)
+    speed_change_ref: float = 0.5
+    stage3_range: float = 1100.0
+    progress_scale: float = 10.0
+    c_path: float = 0.1
+    cte_scale: float = 100.0
+    c_control: float = 0.05
+    r_goal: float = 100.0
+
+    def __post_init__(self) -> None:
+        positive = {"d_safe", "course_change_ref", "speed_change_ref", "progress_scale", "cte_scale", "stage3_range"}
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ValueError(f"RewardConfig.{f.name} must be a finite number, got {value!r}")
+            if f.name in positive and value <= 0:
+                raise ValueError(f"RewardConfig.{f.name} must be > 0, got {value}")
+            if value < 0:
+                raise ValueError(f"RewardConfig.{f.name} must be >= 0, got {value}")
+
+    def to_dict(self) -> dict[str, float]:
+        """Plain dict of all constants (for logs and Optuna studies)."""
+        return asdict(self)
+
+
+_GIVE_WAY_TURN = np.array([c in (Encounter.HEAD_ON, Encounter.CROSSING_GIVE_WAY) for c in range(6)])
+_OVERTAKING = np.array([c == Encounter.OVERTAKING_GIVE_WAY for c in range(6)])
+_STAND_ON = np.array([c in (Encounter.CROSSING_STAND_ON, Encounter.OVERTAKEN_STAND_ON) for c in range(6)])
+
+
+def safety_term(cfg: RewardConfig, collided: bool, dcpa: np.ndarray, at_risk: np.ndarray) -> float:
+    """Safety term R_safety (before the α weight).
+
+    :param cfg: reward constants.
+    :param collided: a collision with a vessel or land happened this step.
+    :param dcpa: (M,) predicted DCPA per target in m.
+    :param at_risk: (M,) bool, target closing (TCPA > 0) inside the COLREGs range.
+    :return: the safety term.
+    """
+    if collided:
+        return -cfg.c_collision
+    inside = at_risk & (dcpa <= cfg.d_safe)
+    if not inside.any():
+        return 0.0
+    return -float(np.exp(1.0 - dcpa[inside] / cfg.d_safe).sum())
+
+
+def compliance_term(
+    cfg: RewardConfig,
+    roles: np.ndarray,
+    course_change: np.ndarray,
+    speed_change: np.ndarray,
+    dcpa: np.ndarray,
+    ranges: np.ndarray,
+) -> float:
+    """Compliance term R_compliance (before the β weight).
+
+    :param cfg: reward constants.
+    :param roles: (M,) latched ``Encounter`` codes of the own ship towards each target.
+    :param course_change: (M,) own course change since the role was latched, rad, positive to starboard.
+    :param speed_change: (M,) own relative speed change since latching (ΔU/U).
+    :param dcpa: (M,) predicted DCPA in m.
+    :param ranges: (M,) current ranges in m.
+    :return: the compliance term.
+    """
+    if not roles.any():
+        return 0.0
+    ref = cfg.course_change_ref
+    turn = course_change / ref
+    total = cfg.c_give_way * float(np.clip(turn[_GIVE_WAY_TURN[roles]], -1.0, 1.0).sum())
+    total += cfg.c_overtake * float(np.minimum(1.0, np.abs(turn[_OVERTAKING[roles]])).sum())
+    stand = _STAND_ON[roles] & ~((ranges < cfg.stage3_range) & (dcpa < cfg.d_safe))
+    if stand.any():
+        dev = np.abs(turn[stand]) + np.abs(speed_change[stand]) / cfg.speed_change_ref
+        total -= cfg.c_stand_on * float(np.minimum(1.0, dev).sum())
+    return total
+
+
+def efficiency_term(
+    cfg: RewardConfig, progress_m: float, cte_m: float, rudder_frac: float, accel_frac: float, reached_goal: bool
+) -> float:
+    """Efficiency term R_efficiency (before the γ weight).
+
+    :param cfg: reward constants.
+    :param progress_m: d(t−1) − d(t), metres of progress towards the goal this step.
+    :param cte_m: cross-track error from the global path in m.
+    :param rudder_frac: |δ|/δ_max in [0, 1].
+    :param accel_frac: |U'|/a_max in [0, 1].
+    :param reached_goal: the goal was reached this step.
+    :return: the efficiency term.
+    """
+    value = progress_m / cfg.progress_scale - cfg.c_path * abs(cte_m) / cfg.cte_scale
+    value -= cfg.c_control * (abs(rudder_frac) + abs(accel_frac))
+    if reached_goal:
+        value += cfg.r_goal
+    return value
+
+
+def total_reward(cfg: RewardConfig, safety: float, compliance: float, efficiency: float) -> float:
+    """``α·safety + β·compliance + γ·efficiency``."""
+    return cfg.alpha * safety + cfg.beta * compliance + cfg.gamma * efficiency
