@@ -1,1 +1,29 @@
-"""colregs subpackage."""
+"""COLREGs core: CPA geometry, encounter classification, role latching and compliance scoring.
+
+Rule set and thresholds: ``reference/colregs.md`` (Woerner 2019; IMO MSC.192(79); MOOS-IvP
+``BHV_AvdColregsV22``; NTNU and Hagen distance sets).
+"""
+
+from sb3_colregs.colregs.encounters import ColregsConfig, Encounter, classify, is_give_way, is_stand_on
+from sb3_colregs.colregs.geometry import contact_angle, cpa, relative_bearing, velocity
+from sb3_colregs.colregs.scoring import RULES, EncounterResult, EpisodeCompliance, safety_score, score_episode
+from sb3_colregs.colregs.tracker import RoleTracker, latch_intervals
+
+__all__ = [
+    "RULES",
+    "ColregsConfig",
+    "Encounter",
+    "EncounterResult",
+    "EpisodeCompliance",
+    "RoleTracker",
+    "classify",
+    "contact_angle",
+    "cpa",
+    "is_give_way",
+    "is_stand_on",
+    "latch_intervals",
+    "relative_bearing",
+    "safety_score",
+    "score_episode",
+    "velocity",
+]

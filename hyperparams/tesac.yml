@@ -1,0 +1,34 @@
+# TE-SAC hyperparameters, rl-zoo3 layout: one entry per env id, primitives only.
+# Read by `python -m sb3_colregs.train --algo tesac`. Keys:
+#   preset         extractor + SAC sizes from sb3_colregs.nn.presets ("cpu" or "paper"); `--preset` overrides it
+#   n_timesteps    default training budget; `--n-timesteps` overrides it
+#   n_envs         default number of envs;  `--n-envs` overrides it
+#   everything else is passed to TESAC (stable_baselines3.SAC arguments plus the PER ones) and overrides the
+#   preset's value. rl-zoo3 itself cannot name our extractor class in YAML: use zoo_configs/tesac.py there.
+default: &default
+  preset: cpu
+  policy: MultiInputPolicy
+  learning_starts: 2000
+  train_freq: 1
+  gradient_steps: 1
+  prioritized_replay: true
+
+ColregsStatic-v0:
+  <<: *default
+  n_timesteps: 150000
+
+ColregsDynamic-v0:
+  <<: *default
+  n_timesteps: 300000
+
+ColregsCrossing-v0:
+  <<: *default
+  n_timesteps: 300000
+
+ColregsImazu-v0:
+  <<: *default
+  n_timesteps: 300000
+
+ColregsNav-v0:
+  <<: *default
+  n_timesteps: 300000

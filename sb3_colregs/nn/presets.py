@@ -1,0 +1,118 @@
+"""Named configurations of the TE-SAC extractor, policy heads and SAC hyperparameters.
+
+- ``"paper"``: Chen et al. (2025), Table 3 — GAT 2 layers with output 256; Transformer d_model 256,
+  4 layers, FFN 1024, 8 heads (Table 3 prints "1024 heads", which cannot divide d_model = 256; we
+  read it as the FFN size and use 8 heads); actor/critic MLP (256, 256); learning rate 3e-4,
+  γ 0.99, replay buffer 1e6, τ 0.005, automatic entropy tuning from 0.2, batch 256, 5e6 steps,
+  16 parallel envs. Table 3 does not give the GAT hidden size or heads: we use 256 and 8 (the
+  widths of the rest of the network). Dropout 0 (none is listed; dropout in an RL critic adds
+  target noise).
+- ``"cpu"``: sized to train on 2 CPU cores in hours — d_model 64, 2 layers, 4 heads, FFN 128,
+  GAT hidden/out 64 with 4 heads, MLP (128, 128), batch 128. On the 2-core development machine
+  (busy, noisy) it runs ~15× more SAC gradient steps/s than ``"paper"``; see
+  ``benchmarks/bench_extractor.py`` and the README for the measured numbers.
+
+Hyperparameters Table 3 does not list (``train_freq``, ``gradient_steps``, ``learning_starts``) are
+left at SB3's defaults and are not part of the presets.
+"""
+
+from __future__ import annotations
+
+import copy
+from typing import Any
+
+__all__ = ["PRESETS", "get_preset", "sac_kwargs"]
+
+PRESETS: dict[str, dict[str, Any]] = {
+    "paper": {
+        "features_extractor_kwargs": {
+            "features_dim": 256,
+            "encoder": "transformer",
+            "use_gnn": True,
+            "gat_layers": 2,
+            "gat_hidden": 256,
+            "gat_heads": 8,
+            "gat_out": 256,
+            "d_model": 256,
+            "n_layers": 4,
+            "ffn": 1024,
+            "n_heads": 8,
+            "dropout": 0.0,
+            "rule_dim": 64,
+            "ego_dim": 64,
+        },
+        "net_arch": [256, 256],
+        "sac_kwargs": {
+            "learning_rate": 3e-4,
+            "gamma": 0.99,
+            "buffer_size": 1_000_000,
+            "tau": 0.005,
+            "ent_coef": "auto_0.2",
+            "batch_size": 256,
+        },
+        "n_timesteps": 5_000_000,
+        "n_envs": 16,
+    },
+    "cpu": {
+        "features_extractor_kwargs": {
+            "features_dim": 128,
+            "encoder": "transformer",
+            "use_gnn": True,
+            "gat_layers": 2,
+            "gat_hidden": 64,
+            "gat_heads": 4,
+            "gat_out": 64,
+            "d_model": 64,
+            "n_layers": 2,
+            "ffn": 128,
+            "n_heads": 4,
+            "dropout": 0.0,
+            "rule_dim": 16,
+            "ego_dim": 32,
+        },
+        "net_arch": [128, 128],
+        "sac_kwargs": {
+            "learning_rate": 3e-4,
+            "gamma": 0.99,
+            "buffer_size": 300_000,
+            "tau": 0.005,
+            "ent_coef": "auto_0.2",
+            "batch_size": 128,
+        },
+        "n_timesteps": 500_000,
+        "n_envs": 2,
+    },
+}
+
+
+def get_preset(name: str) -> dict[str, Any]:
+    """A deep copy of a preset (safe to modify).
+
+    :param name: one of ``PRESETS`` (``"paper"``, ``"cpu"``).
+    :return: dict with ``features_extractor_kwargs``, ``net_arch``, ``sac_kwargs``, ``n_timesteps``
+        and ``n_envs``.
+    :raises ValueError: for an unknown name.
+    """
+    if name not in PRESETS:
+        raise ValueError(f"preset name must be one of {sorted(PRESETS)}, got {name!r}")
+    return copy.deepcopy(PRESETS[name])
+
+
+def sac_kwargs(name: str, **overrides: Any) -> dict[str, Any]:
+    """Keyword arguments for ``SAC("MultiInputPolicy", env, **sac_kwargs(name))`` (or TESAC).
+
+    :param name: preset name.
+    :param overrides: SAC kwargs that replace the preset's (e.g. ``buffer_size=10_000``).
+    :return: the preset's SAC hyperparameters plus ``policy_kwargs`` naming :class:`TEFeaturesExtractor`.
+    """
+    from sb3_colregs.nn.extractor import TEFeaturesExtractor
+
+    preset = get_preset(name)
+    kwargs: dict[str, Any] = preset["sac_kwargs"]
+    kwargs["policy_kwargs"] = {
+        "features_extractor_class": TEFeaturesExtractor,
+        "features_extractor_kwargs": preset["features_extractor_kwargs"],
+        "net_arch": preset["net_arch"],
+    }
+    kwargs.update(overrides)
+    return kwargs

@@ -1,0 +1,188 @@
+"""Training callbacks: the paper's curriculum (Chen et al. 2025, Table 4) driven by evaluation results.
+
+Phases (Table 4), each advancing automatically when its criterion holds on an evaluation run:
+
+1. ``static``  — islands only, until the success rate exceeds 98 %;
+2. ``dynamic`` — neutral vessels on straight tracks, until the collision rate is below 2 %;
+3. and 4. the adversarial phases (adversary pool, meta-learning) are not part of this release: the
+   curriculum ends after phase 2 and keeps training on its scenario.
+
+Advancing calls ``env_method("set_scenario", name)`` on the training and the evaluation VecEnvs, so it works
+with ``DummyVecEnv`` and ``SubprocVecEnv`` alike; every evaluation and every switch is logged
+(``curriculum/*`` keys in the SB3 logger, and a line on stdout with ``verbose >= 1``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import operator
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.evaluation import evaluate_policy
+from stable_baselines3.common.vec_env import VecEnv
+
+_OPS: dict[str, Callable[[float, float], bool]] = {
+    ">": operator.gt,
+    "<": operator.lt,
+    ">=": operator.ge,
+    "<=": operator.le,
+}
+METRICS = ("success_rate", "collision_rate", "grounding_rate", "timeout_rate", "compliance_rate", "mean_reward")
+
+
+@dataclass(frozen=True)
+class CurriculumPhase:
+    """One curriculum phase.
+
+    :param name: label used in logs.
+    :param scenario: scenario generator passed to the envs' ``set_scenario`` (e.g. ``"static"``).
+    :param metric: evaluation metric of the criterion, one of :data:`METRICS`.
+    :param op: comparison, one of ``>``, ``<``, ``>=``, ``<=``.
+    :param threshold: the criterion's threshold (rates in [0, 1]).
+    """
+
+    name: str
+    scenario: str
+    metric: str
+    op: str
+    threshold: float
+
+    def __post_init__(self) -> None:
+        if self.metric not in METRICS:
+            raise ValueError(f"CurriculumPhase.metric must be one of {METRICS}, got {self.metric!r}")
+        if self.op not in _OPS:
+            raise ValueError(f"CurriculumPhase.op must be one of {sorted(_OPS)}, got {self.op!r}")
+        if not math.isfinite(self.threshold):
+            raise ValueError(f"CurriculumPhase.threshold must be finite, got {self.threshold}")
+
+    def met(self, results: dict[str, float]) -> bool:
+        """Whether the phase's criterion holds for an evaluation result."""
+        value = results.get(self.metric)
+        return value is not None and not math.isnan(value) and _OPS[self.op](value, self.threshold)
+
+
+#: Table 4 of the paper, phases 1–2.
+PAPER_PHASES: tuple[CurriculumPhase, ...] = (
+    CurriculumPhase("phase1_static", "static", "success_rate", ">", 0.98),
+    CurriculumPhase("phase2_dynamic", "dynamic", "collision_rate", "<", 0.02),
+)
+
+
+def evaluate_episodes(
+    model: Any, env: VecEnv, n_episodes: int, deterministic: bool = True
+) -> tuple[dict[str, float], list[dict[str, Any]]]:
+    """Run ``n_episodes`` and aggregate the envs' ``info["episode_metrics"]``.
+
+    :param model: anything with SB3's ``predict``.
+    :param env: evaluation VecEnv of ColregsNav envs.
+    :param n_episodes: number of episodes.
+    :param deterministic: deterministic actions.
+    :return: ``(aggregates, per-episode metrics)``; rates in [0, 1], ``compliance_rate`` the mean over
+        episodes that had at least one encounter (NaN when none had).
+    """
+    episodes: list[dict[str, Any]] = []
+
+    def grab(local: dict[str, Any], _: dict[str, Any]) -> None:
+        if local["done"]:
+            info = local["info"]
+            if "episode_metrics" not in info:
+                raise RuntimeError("evaluation env did not report info['episode_metrics'] at episode end")
+            episodes.append(info["episode_metrics"])
+
+    rewards, _ = evaluate_policy(model, env, n_eval_episodes=n_episodes, deterministic=deterministic,
+                                 callback=grab, return_episode_rewards=True, warn=False)
+    rates = {
+        f"{key}_rate": float(np.mean([bool(ep[key]) for ep in episodes]))
+        for key in ("success", "collision", "grounding", "timeout")
+    }
+    compliance = [ep["compliance_rate"] for ep in episodes if ep.get("compliance_rate") is not None]
+    rates["compliance_rate"] = float(np.mean(compliance)) if compliance else float("nan")
+    rates["mean_reward"] = float(np.mean(rewards))
+    return rates, episodes
+
+
+class CurriculumCallback(BaseCallback):
+    """Evaluate every ``eval_freq`` steps and advance through ``phases`` when a criterion holds.
+
+    :param eval_env: VecEnv used for evaluation (seeded apart from the training envs).
+    :param phases: the curriculum, in order; the training envs must start in ``phases[0].scenario``.
+    :param eval_freq: evaluate every this many calls (per env step of the VecEnv, as SB3's EvalCallback).
+    :param n_eval_episodes: episodes per evaluation.
+    :param log_path: optional folder; ``curriculum.jsonl`` receives one JSON line per evaluation.
+    :param deterministic: deterministic evaluation actions.
+    :param verbose: 1 prints each evaluation and switch.
+    """
+
+    def __init__(
+        self,
+        eval_env: VecEnv,
+        phases: Sequence[CurriculumPhase] = PAPER_PHASES,
+        eval_freq: int = 10_000,
+        n_eval_episodes: int = 50,
+        log_path: str | Path | None = None,
+        deterministic: bool = True,
+        verbose: int = 1,
+    ) -> None:
+        super().__init__(verbose)
+        if not phases:
+            raise ValueError("CurriculumCallback.phases must not be empty")
+        if eval_freq < 1 or n_eval_episodes < 1:
+            raise ValueError("CurriculumCallback.eval_freq and n_eval_episodes must be >= 1")
+        self.eval_env = eval_env
+        self.phases = tuple(phases)
+        self.eval_freq = eval_freq
+        self.n_eval_episodes = n_eval_episodes
+        self.deterministic = deterministic
+        self.log_path = Path(log_path) if log_path is not None else None
+        self.phase_index = 0
+        self.history: list[dict[str, Any]] = []
+
+    @property
+    def phase(self) -> CurriculumPhase:
+        """The current phase."""
+        return self.phases[self.phase_index]
+
+    def _init_callback(self) -> None:
+        if self.log_path is not None:
+            self.log_path.mkdir(parents=True, exist_ok=True)
+        self._switch(self.phase_index)
+
+    def _switch(self, index: int) -> None:
+        self.phase_index = index
+        scenario = self.phases[index].scenario
+        self.training_env.env_method("set_scenario", scenario)
+        self.eval_env.env_method("set_scenario", scenario)
+
+    def _on_step(self) -> bool:
+        if self.n_calls % self.eval_freq != 0:
+            return True
+        results, _ = evaluate_episodes(self.model, self.eval_env, self.n_eval_episodes, self.deterministic)
+        phase = self.phase
+        record = {"timesteps": int(self.num_timesteps), "phase": phase.name, **results}
+        for key, value in results.items():
+            self.logger.record(f"curriculum/{key}", value)
+        self.logger.record("curriculum/phase", self.phase_index + 1)
+        advanced = False
+        if phase.met(results) and self.phase_index + 1 < len(self.phases):
+            self._switch(self.phase_index + 1)
+            advanced = True
+        record["advanced_to"] = self.phase.name if advanced else None
+        self.history.append(record)
+        if self.log_path is not None:
+            with open(self.log_path / "curriculum.jsonl", "a", encoding="utf-8") as fh:
+                fh.write(json.dumps(record) + "\n")
+        if self.verbose >= 1:
+            msg = ", ".join(f"{k}={v:.3f}" for k, v in results.items())
+            switch = f" -> {self.phase.name}" if advanced else ""
+            print(f"[curriculum] t={self.num_timesteps} {phase.name}: {msg}{switch}")
+        return True
+
+    def state_dict(self) -> dict[str, Any]:
+        """JSON-able state (current phase and the evaluation history)."""
+        return {"phase_index": self.phase_index, "phases": [asdict(p) for p in self.phases], "history": self.history}

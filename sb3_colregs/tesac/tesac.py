@@ -1,0 +1,265 @@
+"""TESAC: SAC with prioritized replay over a frame-deduplicated window buffer (Chen et al. 2025, Sec. 3).
+
+The "Transformer-Enhanced" part is the features extractor (``sb3_colregs.nn.TEFeaturesExtractor``), passed
+through ``policy_kwargs``; this class adds what the extractor cannot: the paper's prioritized experience
+replay with three priority levels, on top of :class:`~sb3_colregs.tesac.buffers.FrameReplayBuffer`.
+
+Feature extractor sharing: SB3's SAC gives the actor and the critics separate extractors by default
+(``share_features_extractor=False``). Keep it so: with a shared extractor SAC updates it from the actor loss
+only (the critic optimiser excludes it), so the GAT/Transformer would never learn from the TD error.
+
+Checkpoints: a ``TESAC.save`` zip is an ordinary SAC zip plus a few attributes; it loads with
+``stable_baselines3.SAC.load(path, buffer_size=1)`` (the saved ``replay_buffer_class`` is then built with
+one slot, which is allowed) and predicts the same actions. The class paths
+``sb3_colregs.tesac.TESAC`` / ``sb3_colregs.tesac.buffers.PrioritizedFrameReplayBuffer`` are stored in
+checkpoints and must stay stable.
+"""
+
+from __future__ import annotations
+
+from typing import Any, TypeVar
+
+import numpy as np
+import torch as th
+from stable_baselines3 import SAC
+from stable_baselines3.common.buffers import ReplayBuffer
+from stable_baselines3.common.noise import ActionNoise
+from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
+from stable_baselines3.common.utils import polyak_update
+from stable_baselines3.sac.policies import SACPolicy
+
+from sb3_colregs.tesac.buffers import (
+    DEFAULT_LEVEL_FLOORS,
+    FrameReplayBuffer,
+    PrioritizedFrameReplayBuffer,
+    validate_per_params,
+)
+
+SelfTESAC = TypeVar("SelfTESAC", bound="TESAC")
+
+
+class TESAC(SAC):
+    """Soft Actor-Critic with prioritized replay of windowed graph observations.
+
+    All SAC parameters are accepted unchanged (see :class:`stable_baselines3.SAC`); the extra ones:
+
+    :param prioritized_replay: True: :class:`PrioritizedFrameReplayBuffer` and the IS-weighted critic loss;
+        False (ablation): uniform :class:`FrameReplayBuffer` and exactly SAC's ``train()``.
+    :param per_alpha: priority exponent α in [0, 1] (Schaul et al. 2016 use 0.6 for proportional PER).
+    :param per_beta0: initial IS exponent β0 in [0, 1], annealed linearly to 1 over the ``learn`` call.
+    :param per_eps: ε > 0 added to |δ|.
+    :param per_level_floors: priority floors for ``info["per_level"]`` 0, 1, 2, as multiples of the running
+        mean TD priority (default ``(0, 2, 5)``).
+
+    ``replay_buffer_class`` may be a subclass of the buffer the flag selects; ``replay_buffer_kwargs`` are
+    passed on (a ``seed`` for the buffer's generator defaults to ``seed``).
+    """
+
+    def __init__(
+        self,
+        policy: str | type[SACPolicy] = "MultiInputPolicy",
+        env: GymEnv | str | None = None,
+        learning_rate: float | Schedule = 3e-4,
+        buffer_size: int = 1_000_000,
+        learning_starts: int = 100,
+        batch_size: int = 256,
+        tau: float = 0.005,
+        gamma: float = 0.99,
+        train_freq: int | tuple[int, str] = 1,
+        gradient_steps: int = 1,
+        action_noise: ActionNoise | None = None,
+        replay_buffer_class: type[ReplayBuffer] | None = None,
+        replay_buffer_kwargs: dict[str, Any] | None = None,
+        optimize_memory_usage: bool = False,
+        ent_coef: str | float = "auto",
+        target_update_interval: int = 1,
+        target_entropy: str | float = "auto",
+        use_sde: bool = False,
+        sde_sample_freq: int = -1,
+        use_sde_at_warmup: bool = False,
+        stats_window_size: int = 100,
+        tensorboard_log: str | None = None,
+        policy_kwargs: dict[str, Any] | None = None,
+        verbose: int = 0,
+        seed: int | None = None,
+        device: th.device | str = "auto",
+        prioritized_replay: bool = True,
+        per_alpha: float = 0.6,
+        per_beta0: float = 0.4,
+        per_eps: float = 1e-6,
+        per_level_floors: tuple[float, float, float] = DEFAULT_LEVEL_FLOORS,
+        _init_setup_model: bool = True,
+    ) -> None:
+        if not isinstance(prioritized_replay, bool):
+            raise ValueError(f"prioritized_replay must be a bool, got {prioritized_replay!r}")
+        validate_per_params(per_alpha, per_beta0, per_eps, per_level_floors, prefix="per_")
+        if optimize_memory_usage:
+            raise ValueError("optimize_memory_usage must be False: TESAC's frame buffer already stores each frame once")
+        self.prioritized_replay = prioritized_replay
+        self.per_alpha = float(per_alpha)
+        self.per_beta0 = float(per_beta0)
+        self.per_eps = float(per_eps)
+        self.per_level_floors = tuple(float(f) for f in per_level_floors)
+        base = PrioritizedFrameReplayBuffer if prioritized_replay else FrameReplayBuffer
+        if replay_buffer_class is None:
+            replay_buffer_class = base
+        elif not (
+            isinstance(replay_buffer_class, type)
+            and issubclass(replay_buffer_class, base)
+            and (prioritized_replay or not issubclass(replay_buffer_class, PrioritizedFrameReplayBuffer))
+        ):
+            raise ValueError(
+                f"replay_buffer_class must be a subclass of {base.__name__} with "
+                f"prioritized_replay={prioritized_replay} (and not a prioritized buffer when False), "
+                f"got {replay_buffer_class!r}"
+            )
+        kwargs = {"seed": seed}
+        if prioritized_replay:
+            kwargs.update(alpha=self.per_alpha, beta=self.per_beta0, eps=self.per_eps,
+                          level_floors=self.per_level_floors)
+        kwargs.update(replay_buffer_kwargs or {})
+        super().__init__(
+            policy,
+            env,  # type: ignore[arg-type]
+            learning_rate=learning_rate,
+            buffer_size=buffer_size,
+            learning_starts=learning_starts,
+            batch_size=batch_size,
+            tau=tau,
+            gamma=gamma,
+            train_freq=train_freq,
+            gradient_steps=gradient_steps,
+            action_noise=action_noise,
+            replay_buffer_class=replay_buffer_class,
+            replay_buffer_kwargs=kwargs,
+            optimize_memory_usage=False,
+            ent_coef=ent_coef,
+            target_update_interval=target_update_interval,
+            target_entropy=target_entropy,
+            use_sde=use_sde,
+            sde_sample_freq=sde_sample_freq,
+            use_sde_at_warmup=use_sde_at_warmup,
+            stats_window_size=stats_window_size,
+            tensorboard_log=tensorboard_log,
+            policy_kwargs=policy_kwargs,
+            verbose=verbose,
+            seed=seed,
+            device=device,
+            _init_setup_model=_init_setup_model,
+        )
+
+    @property
+    def per_beta(self) -> float:
+        """:return: the current IS exponent, ``β0 + (1 − β0) · (1 − progress_remaining)``."""
+        return self.per_beta0 + (1.0 - self.per_beta0) * (1.0 - float(self._current_progress_remaining))
+
+    def train(self, gradient_steps: int, batch_size: int = 64) -> None:
+        """SAC's update; with PER the critic loss is IS-weighted and priorities follow the TD errors.
+
+        The TD error of a transition is the mean over the two critics of ``|Q_i(s, a) − y|``.
+
+        :param gradient_steps: number of gradient steps.
+        :param batch_size: minibatch size.
+        """
+        if not self.prioritized_replay:
+            super().train(gradient_steps, batch_size)
+            return
+        buffer = self.replay_buffer
+        if not isinstance(buffer, PrioritizedFrameReplayBuffer):
+            raise TypeError(f"prioritized_replay=True needs a PrioritizedFrameReplayBuffer, got {type(buffer)}")
+        buffer.beta = min(1.0, max(0.0, self.per_beta))
+        self.policy.set_training_mode(True)
+        optimizers = [self.actor.optimizer, self.critic.optimizer]
+        if self.ent_coef_optimizer is not None:
+            optimizers += [self.ent_coef_optimizer]
+        self._update_learning_rate(optimizers)
+
+        ent_coef_losses, ent_coefs, actor_losses, critic_losses, td_means = [], [], [], [], []
+        for gradient_step in range(gradient_steps):
+            replay_data = buffer.sample(batch_size, env=self._vec_normalize_env)
+            assert replay_data.weights is not None and replay_data.indices is not None
+            discounts = replay_data.discounts if replay_data.discounts is not None else self.gamma
+            if self.use_sde:
+                self.actor.reset_noise()
+            actions_pi, log_prob = self.actor.action_log_prob(replay_data.observations)
+            log_prob = log_prob.reshape(-1, 1)
+
+            ent_coef_loss = None
+            if self.ent_coef_optimizer is not None and self.log_ent_coef is not None:
+                ent_coef = th.exp(self.log_ent_coef.detach())
+                assert isinstance(self.target_entropy, float)
+                ent_coef_loss = -(self.log_ent_coef * (log_prob + self.target_entropy).detach()).mean()
+                ent_coef_losses.append(ent_coef_loss.item())
+            else:
+                ent_coef = self.ent_coef_tensor
+            ent_coefs.append(ent_coef.item())
+            if ent_coef_loss is not None and self.ent_coef_optimizer is not None:
+                self.ent_coef_optimizer.zero_grad()
+                ent_coef_loss.backward()
+                self.ent_coef_optimizer.step()
+
+            with th.no_grad():
+                next_actions, next_log_prob = self.actor.action_log_prob(replay_data.next_observations)
+                next_q_values = th.cat(self.critic_target(replay_data.next_observations, next_actions), dim=1)
+                next_q_values, _ = th.min(next_q_values, dim=1, keepdim=True)
+                next_q_values = next_q_values - ent_coef * next_log_prob.reshape(-1, 1)
+                target_q_values = replay_data.rewards + (1 - replay_data.dones) * discounts * next_q_values
+
+            current_q_values = self.critic(replay_data.observations, replay_data.actions)
+            weights = replay_data.weights
+            # IS-weighted version of SAC's 0.5 * sum_i mse(Q_i, y) (Schaul et al. 2016, Alg. 1).
+            critic_loss = 0.5 * sum(
+                (weights * (current_q - target_q_values) ** 2).mean() for current_q in current_q_values
+            )
+            assert isinstance(critic_loss, th.Tensor)
+            critic_losses.append(critic_loss.item())
+            self.critic.optimizer.zero_grad()
+            critic_loss.backward()
+            self.critic.optimizer.step()
+
+            with th.no_grad():
+                td_errors = th.stack([(q - target_q_values).abs() for q in current_q_values]).mean(dim=0)
+            td = td_errors.reshape(-1).cpu().numpy()
+            buffer.update_priorities(replay_data.indices, td)
+            td_means.append(float(td.mean()))
+
+            q_values_pi = th.cat(self.critic(replay_data.observations, actions_pi), dim=1)
+            min_qf_pi, _ = th.min(q_values_pi, dim=1, keepdim=True)
+            actor_loss = (ent_coef * log_prob - min_qf_pi).mean()
+            actor_losses.append(actor_loss.item())
+            self.actor.optimizer.zero_grad()
+            actor_loss.backward()
+            self.actor.optimizer.step()
+
+            if gradient_step % self.target_update_interval == 0:
+                polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
+                polyak_update(self.batch_norm_stats, self.batch_norm_stats_target, 1.0)
+
+        self._n_updates += gradient_steps
+        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        self.logger.record("train/ent_coef", np.mean(ent_coefs))
+        self.logger.record("train/actor_loss", np.mean(actor_losses))
+        self.logger.record("train/critic_loss", np.mean(critic_losses))
+        self.logger.record("train/per_beta", buffer.beta)
+        self.logger.record("train/per_td_error", np.mean(td_means))
+        if len(ent_coef_losses) > 0:
+            self.logger.record("train/ent_coef_loss", np.mean(ent_coef_losses))
+
+    def learn(
+        self: SelfTESAC,
+        total_timesteps: int,
+        callback: MaybeCallback = None,
+        log_interval: int = 4,
+        tb_log_name: str = "TESAC",
+        reset_num_timesteps: bool = True,
+        progress_bar: bool = False,
+    ) -> SelfTESAC:
+        """Same as :meth:`stable_baselines3.SAC.learn` (only the default log name differs)."""
+        return super().learn(
+            total_timesteps=total_timesteps,
+            callback=callback,
+            log_interval=log_interval,
+            tb_log_name=tb_log_name,
+            reset_num_timesteps=reset_num_timesteps,
+            progress_bar=progress_bar,
+        )

@@ -1,0 +1,488 @@
+"""Batched vessel dynamics: second-order Nomoto yaw, rudder servo, turn-rate cap, first-order surge.
+
+:class:`VesselBatch` integrates n vessels at once (numpy float64, one row per vessel, each with its
+own :class:`~sb3_colregs.world.vessel.VesselParams`). Model (``reference/vessels.md``):
+
+- rudder servo ``δ' = sat((sat(δ_c, ±δ_max) − δ)/T_δ, ±δ'_max)`` and surge
+  ``U' = sat((sat(U_c, [U_min, U_max]) − U)/T_U, −decel_max, accel_max)``;
+- yaw ``r/δ(s) = K (1 + T3 s) / ((1 + T1 s)(1 + T2 s))`` capped at ``|r| <= r_max``;
+- ``ψ' = r``, ``n' = U cos ψ + c_n``, ``e' = U sin ψ + c_e`` (ground = water velocity + current).
+
+Discretisation of one step of length h (commands and current held over the step):
+
+1. *Actuators, exact.* Both lags are "rate limit, then exponential": while |e| > lim·T the error
+   e = y_c − y closes at the rate limit, then decays as e^(−t/T). The step solves this piecewise in
+   closed form, giving the exact end value and the exact integral ∫y dt (so the mean rudder ū and the
+   distance run ∫U dt are exact). T_δ = 0 (pure rate limit) is the limit T → 0, evaluated with
+   T = 1e-12 s (error below 1e-12·|e| rad·s); an infinite rate limit is evaluated as 1e12 per s.
+2. *Yaw, exact for the mean rudder.* The transfer function splits into the modes
+   A1/(1 + T1 s) + A2/(1 + T2 s), A1 = K (T1 − T3)/(T1 − T2), A2 = K (T2 − T3)/(T2 − T1). The modes are
+   not used directly (they blow up at T1 = T2); the state is (r, y) with y = p1 x1 + p2 x2 − p1 r
+   (p_i = 1/T_i, x_i the modal states), and the zero-order-hold solution for the constant input ū is
+   written with the divided difference D = (e^(−p1 h) − e^(−p2 h))/(p1 − p2), evaluated through
+   expm1 so that T1 = T2 (a double pole) is exact. The heading increment uses the exact integral
+   ∫(r − Kū) dt = T1 T2 (g(h) − g(0)) + (T1 + T2)(d(0) − d(h)), d = r − Kū, g = −r'. Replacing the true
+   rudder profile by its mean ū is the only approximation: exact once the rudder is at rest, and
+   while it moves at rate s the local error in a mode is ≈ A s h³ / (12 T²) (2e-6 rad/s for the
+   Mariner's T2 mode at full rate, h = 1 s). First-order models (T2 = T3 = 0) are run as the exact
+   pole–zero cancellation T2 = T3 = T1/2, whose second mode is never excited.
+3. *Turn-rate cap.* If the unconstrained r(h) exceeds r_max, r is set to ±r_max and the yaw state
+   to the steady turn at r_max (so a reversed rudder leaves the cap at once); the part of the heading
+   increment above the cap is removed assuming r linear in time within that step (exact when the
+   whole step is on the cap, error O(r'' h³) in the step where the cap is reached). An excursion
+   above the cap that returns below it within one step is not clipped.
+4. *Speed scaling.* K ∝ U, T_i ∝ 1/U and r_max ∝ U are evaluated at the step's mean speed (K and
+   T_i at no less than 10 % of U_ref, :data:`SPEED_SCALING_FLOOR`), frozen over the step, with the
+   state (r, y) held across parameter changes.
+5. *Position, exact arcs.* The displacement is the chord of a circular arc with the step's heading
+   change Δψ and the exact distance run: ∫U dt · sinc(Δψ/2) along ψ0 + Δψ/2, plus current · h. This
+   is exact for constant U and r; otherwise the error is O(h³) per step.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from sb3_colregs.world.vessel import VesselParams
+
+#: Lowest speed ratio U/U_ref at which speed-scaled K and T_i are evaluated (the cap still goes to 0).
+SPEED_SCALING_FLOOR: float = 0.1
+
+_RATE_INF = 1.0e12  # stand-in for an unlimited rate limit (per second)
+_TAU_MIN = 1.0e-12  # stand-in for a zero servo time constant (s)
+_TWO_PI = 2.0 * math.pi
+_HALF_PI = 0.5 * math.pi
+_SMALL = 64  # below this many elements, Python reductions over tolist() beat numpy's
+
+
+def _fast_sum(a: np.ndarray) -> float:
+    """Sum of a small array (NaN and inf propagate)."""
+    return sum(a.ravel().tolist()) if a.size <= _SMALL else float(a.sum())
+
+
+def _fast_max(a: np.ndarray) -> float:
+    """Max of a small 1-D array (NaN is ignored, which the callers tolerate)."""
+    return max(a.tolist()) if a.size <= _SMALL else float(a.max())
+
+# Rows of the state matrix (one column per vessel).
+_N, _E, _PSI, _R, _Y, _DELTA, _U, _VN, _VE, _SOG, _COG, _KEY = range(12)
+_N_ROWS = 12
+
+
+class VesselBatch:
+    """n vessels integrated together (see the module docstring for the model and discretisation).
+
+    The kinematic attributes (``north``, ``east``, ``heading``, ``speed`` (through water),
+    ``yaw_rate``, ``rudder``, ``vel_north``, ``vel_east``, ``sog``, ``cog`` (over ground)) are (n,)
+    float64 views of the internal state, updated in place by :meth:`step`; copy them to keep a
+    snapshot. Before the first step the ground velocity is the water velocity (no current known).
+
+    :param params: one :class:`VesselParams` per vessel.
+    :param north: (n,) or scalar north positions (m).
+    :param east: (n,) or scalar east positions (m).
+    :param heading: (n,) or scalar headings ψ (rad), wrapped to [-π, π).
+    :param speed: (n,) or scalar speeds through water (m/s), >= 0.
+    :param yaw_rate: (n,) initial turn rates (rad/s), |r| <= the cap at that speed; the yaw dynamics
+        start in the steady turn at this rate. Default 0.
+    :param rudder: (n,) initial rudder angles (rad), |δ| <= δ_max. Default 0.
+    """
+
+    def __init__(
+        self,
+        params: Sequence[VesselParams],
+        north: float | np.ndarray,
+        east: float | np.ndarray,
+        heading: float | np.ndarray,
+        speed: float | np.ndarray,
+        yaw_rate: float | np.ndarray | None = None,
+        rudder: float | np.ndarray | None = None,
+    ) -> None:
+        params = tuple(params)
+        if len(params) == 0 or not all(isinstance(p, VesselParams) for p in params):
+            raise ValueError("params must be a non-empty sequence of VesselParams")
+        n = len(params)
+        self._init_params(params)
+
+        def column(name: str, value: float | np.ndarray | None) -> np.ndarray:
+            arr = np.zeros(n) if value is None else np.asarray(value, dtype=np.float64)
+            if arr.ndim == 0:
+                arr = np.full(n, float(arr))
+            if arr.shape != (n,):
+                raise ValueError(f"{name} must be a scalar or have shape ({n},), got {arr.shape}")
+            if not np.isfinite(arr).all():
+                raise ValueError(f"{name} must be finite")
+            return arr
+
+        x = np.zeros((_N_ROWS, n))
+        x[_N] = column("north", north)
+        x[_E] = column("east", east)
+        x[_PSI] = (column("heading", heading) + math.pi) % _TWO_PI - math.pi
+        x[_U] = column("speed", speed)
+        x[_DELTA] = column("rudder", rudder)
+        r0 = column("yaw_rate", yaw_rate)
+        if (x[_U] < 0.0).any():
+            raise ValueError("speed must be >= 0 (the Nomoto model is for headway)")
+        if (np.abs(x[_DELTA]) > self._hi[0]).any():
+            raise ValueError("rudder must satisfy |rudder| <= delta_max of each vessel")
+        self._x = x
+        self._h = -1.0
+        self._refresh_yaw(self._ratio_of(x[_U]), 1.0)
+        if (np.abs(r0) > self._cap * (1.0 + 1e-12)).any():
+            raise ValueError("yaw_rate must satisfy |yaw_rate| <= r_max (scaled by U/U_ref when speed_scaling)")
+        x[_R] = r0
+        x[_Y] = r0 * self._y_cap_factor
+        x[_VN] = x[_U] * np.cos(x[_PSI])
+        x[_VE] = x[_U] * np.sin(x[_PSI])
+        x[_SOG] = x[_U]
+        x[_COG] = -np.arctan2(0.0 - x[_VE], x[_VN])
+        self._alloc()
+
+    # ------------------------------------------------------------------ construction helpers
+    def _init_params(self, params: tuple[VesselParams, ...]) -> None:
+        self.params = params
+        self.n = len(params)
+
+        def arr(values: Sequence[float]) -> np.ndarray:
+            return np.array(values, dtype=np.float64)
+
+        def finite_rate(v: float) -> float:
+            return _RATE_INF if math.isinf(v) else v
+
+        self.length = arr([p.length for p in params])
+        self._lo = np.stack([arr([-p.delta_max for p in params]), arr([p.U_min for p in params])])
+        self._hi = np.stack([arr([p.delta_max for p in params]), arr([p.U_max for p in params])])
+        rudder_rate = arr([finite_rate(p.delta_rate_max) for p in params])
+        lim_pos = np.stack([rudder_rate, arr([finite_rate(p.accel_max) for p in params])])
+        lim_neg = np.stack([rudder_rate, arr([finite_rate(p.decel_max) for p in params])])
+        self._lim_avg = 0.5 * (lim_pos + lim_neg)
+        self._lim_dif = 0.5 * (lim_pos - lim_neg)
+        self._tau = np.stack([arr([max(p.T_delta, _TAU_MIN) for p in params]), arr([p.T_U for p in params])])
+        self._inv_tau = 1.0 / self._tau
+        # First-order models run as the exact pole-zero cancellation T2 = T3 = T1/2.
+        t2 = arr([p.T1 / 2 if p.is_first_order else p.T2 for p in params])
+        t3 = arr([p.T1 / 2 if p.is_first_order else p.T3 for p in params])
+        self._K_ref = arr([p.K for p in params])
+        self._p1_ref = 1.0 / arr([p.T1 for p in params])
+        self._p2_ref = 1.0 / t2
+        self._b_ref = self._K_ref * t3 * self._p1_ref * self._p2_ref  # K T3 / (T1 T2)
+        self._t3p2 = t3 * self._p2_ref  # T3/T2, invariant under speed scaling
+        self._r_max = arr([p.r_max for p in params])
+        self._inv_u_ref = 1.0 / arr([p.U_ref for p in params])
+        self._scaled = np.array([p.speed_scaling for p in params], dtype=bool)
+        self._any_scaled = bool(self._scaled.any())
+
+    def _alloc(self) -> None:
+        """Work buffers and row views of the state, created once (the state buffer never moves)."""
+        n = self.n
+        x = self._x
+        self._cmd = np.empty((4, n))  # rows: rudder, speed commands; current north, east
+        self._cmd2 = self._cmd[:2]
+        self._cur = self._cmd[2:]
+        self._ang = np.empty((5, n))  # rows: ψm + π/2, ψm, ψ1 + π/2, ψ1, Δψ/2
+        self._ang_even = self._ang[0:4:2]
+        self._ang_odd = self._ang[1:4:2]
+        self._sin = np.empty((5, n))  # rows: cos ψm, sin ψm, cos ψ1, sin ψ1, sin(Δψ/2)
+        self._tmp = np.empty(n)
+        self._views = {
+            "north": x[_N], "east": x[_E], "heading": x[_PSI], "yaw_rate": x[_R], "y": x[_Y],
+            "rudder": x[_DELTA], "speed": x[_U], "vel_north": x[_VN], "vel_east": x[_VE], "sog": x[_SOG],
+            "cog": x[_COG], "act": x[_DELTA:_U + 1], "pos": x[_N:_E + 1], "vel": x[_VN:_VE + 1],
+        }
+
+    @classmethod
+    def _from_state(cls, params: tuple[VesselParams, ...], x: np.ndarray) -> VesselBatch:
+        obj = cls.__new__(cls)
+        obj._init_params(params)
+        obj._x = x
+        obj._h = -1.0
+        obj._alloc()
+        obj._refresh_yaw(x[_KEY].copy(), 1.0)
+        return obj
+
+    def _ratio_of(self, speed: np.ndarray) -> np.ndarray:
+        """Speed ratio used for scaling (1 for vessels without speed scaling)."""
+        if not self._any_scaled:
+            return np.ones(self.n)
+        return np.where(self._scaled, speed * self._inv_u_ref, 1.0)
+
+    def _refresh_yaw(self, ratio: np.ndarray, h: float) -> None:
+        """Recompute the yaw step coefficients for the speed ratios ``ratio`` and step ``h``."""
+        q = np.maximum(ratio, SPEED_SCALING_FLOOR) if self._any_scaled else ratio
+        self._K = self._K_ref * q
+        p1 = self._p1_ref * q
+        p2 = self._p2_ref * q
+        self._p1 = p1
+        self._b = self._b_ref * q * q
+        self._cap = self._r_max * ratio
+        self._y_cap_factor = p1 * (self._t3p2 - 1.0)
+        a1 = np.exp(-h * p1)
+        a2 = np.exp(-h * p2)
+        z = (p2 - p1) * h  # >= 0 since T1 >= T2
+        small = z < 1.0
+        zs = np.where(small, z, 1.0) + 1e-300  # never 0: expm1(1e-300)/1e-300 == 1 exactly
+        d_small = -h * a2 * (np.expm1(zs) / zs)
+        d_large = -h * (a1 - a2) / np.where(small, 1.0, z)
+        dd = np.where(small, d_small, d_large)  # (e^{-p1 h} - e^{-p2 h}) / (p1 - p2)
+        alpha = a2 - p2 * dd
+        beta = a1 + p2 * dd
+        gamma = -p1 * p2 * dd
+        t_sum = 1.0 / p1 + 1.0 / p2
+        t_prod = 1.0 / (p1 * p2)
+        self._C1 = np.stack([alpha, gamma, -dd + t_sum * (1.0 - alpha)])  # coefficients of d0
+        self._C2 = np.stack([dd, beta, t_prod * (beta - 1.0) - t_sum * dd])  # coefficients of g0
+        self._x[_KEY] = ratio
+        self._h = h
+        # ratio = (∫U dt)·w + c: U/U_ref at the mean speed for scaled vessels, 1 for the others
+        self._ratio_w = np.where(self._scaled, self._inv_u_ref / h, 0.0)
+        self._ratio_c = np.where(self._scaled, 0.0, 1.0)
+
+    # ------------------------------------------------------------------ state views
+    @property
+    def north(self) -> np.ndarray:
+        """(n,) north positions (m)."""
+        return self._views["north"]
+
+    @property
+    def east(self) -> np.ndarray:
+        """(n,) east positions (m)."""
+        return self._views["east"]
+
+    @property
+    def heading(self) -> np.ndarray:
+        """(n,) headings ψ (rad) in [-π, π)."""
+        return self._views["heading"]
+
+    @property
+    def yaw_rate(self) -> np.ndarray:
+        """(n,) turn rates r (rad/s)."""
+        return self._views["yaw_rate"]
+
+    @property
+    def rudder(self) -> np.ndarray:
+        """(n,) rudder angles δ (rad)."""
+        return self._views["rudder"]
+
+    @property
+    def speed(self) -> np.ndarray:
+        """(n,) speeds through water U (m/s)."""
+        return self._views["speed"]
+
+    @property
+    def vel_north(self) -> np.ndarray:
+        """(n,) north ground velocities (m/s), current included."""
+        return self._views["vel_north"]
+
+    @property
+    def vel_east(self) -> np.ndarray:
+        """(n,) east ground velocities (m/s), current included."""
+        return self._views["vel_east"]
+
+    @property
+    def sog(self) -> np.ndarray:
+        """(n,) speeds over ground (m/s)."""
+        return self._views["sog"]
+
+    @property
+    def cog(self) -> np.ndarray:
+        """(n,) courses over ground (rad) in [-π, π) (0 when the ground speed is 0)."""
+        return self._views["cog"]
+
+    @property
+    def position(self) -> np.ndarray:
+        """(n, 2) ground positions (north, east) in m, a fresh array."""
+        return self._x[_N:_E + 1].T.copy()
+
+    @property
+    def turn_rate_cap(self) -> np.ndarray:
+        """(n,) turn-rate cap (rad/s) used in the last step (at the initial speed before any step)."""
+        return self._cap.copy()
+
+    # ------------------------------------------------------------------ copies and state
+    def copy(self) -> VesselBatch:
+        """An independent copy (same parameters, same state, same future)."""
+        return self._from_state(self.params, self._x.copy())
+
+    def get_state(self) -> np.ndarray:
+        """The full state as a fresh flat float64 array (restore it with :meth:`set_state`)."""
+        return self._x.ravel().copy()
+
+    def set_state(self, state: np.ndarray) -> None:
+        """Restore a state from :meth:`get_state` of a batch with the same parameters (exact).
+
+        :param state: flat array of length 12 n.
+        """
+        state = np.asarray(state, dtype=np.float64)
+        if state.shape != (_N_ROWS * self.n,):
+            raise ValueError(f"state must have shape ({_N_ROWS * self.n},), got {state.shape}")
+        self._x[...] = state.reshape(_N_ROWS, self.n)
+        self._refresh_yaw(self._x[_KEY].copy(), 1.0)
+
+    def repeat(self, index: int, m: int) -> VesselBatch:
+        """m independent clones of vessel ``index`` (e.g. for rollouts of m candidate commands).
+
+        :param index: row of the vessel to clone (negative counts from the end).
+        :param m: number of clones, >= 1.
+        :return: a new batch of m vessels in vessel ``index``'s current state.
+        """
+        if not -self.n <= index < self.n:
+            raise ValueError(f"index must be in [-{self.n}, {self.n}), got {index}")
+        if m < 1:
+            raise ValueError(f"m must be >= 1, got {m}")
+        i = index % self.n
+        x = np.repeat(self._x[:, i:i + 1], m, axis=1)
+        return self._from_state((self.params[i],) * m, x)
+
+    # ------------------------------------------------------------------ integration
+    def step(
+        self,
+        rudder_cmd: np.ndarray,
+        speed_cmd: np.ndarray,
+        current: np.ndarray | None = None,
+        dt: float = 1.0,
+    ) -> None:
+        """Advance every vessel by ``dt`` with the commands held over the step (in place).
+
+        :param rudder_cmd: (n,) rudder commands (rad), saturated at ±δ_max.
+        :param speed_cmd: (n,) speed commands through water (m/s), clipped to [U_min, U_max].
+        :param current: (n, 2) current (north, east) in m/s at each vessel, or None for none.
+        :param dt: step length (s), > 0.
+        """
+        n = self.n
+        if getattr(rudder_cmd, "shape", None) != (n,) or getattr(speed_cmd, "shape", None) != (n,):
+            if np.shape(rudder_cmd) != (n,) or np.shape(speed_cmd) != (n,):
+                raise ValueError(
+                    f"rudder_cmd and speed_cmd must have shape ({n},), got {np.shape(rudder_cmd)} and "
+                    f"{np.shape(speed_cmd)}"
+                )
+        v = self._views
+        cmd = self._cmd
+        cmd[0] = rudder_cmd
+        cmd[1] = speed_cmd
+        if current is None:
+            total = _fast_sum(self._cmd2)
+        else:
+            if getattr(current, "shape", None) != (n, 2):
+                raise ValueError(f"current must have shape ({n}, 2) or be None, got {np.shape(current)}")
+            self._cur[...] = current.T
+            total = _fast_sum(cmd)
+        if not math.isfinite(total):
+            for name, row in (("rudder_cmd", cmd[0]), ("speed_cmd", cmd[1]), ("current", self._cur)):
+                if not np.isfinite(row).all():
+                    raise ValueError(f"{name} must be finite")
+        h = float(dt)
+        if h != self._h:
+            if not (h > 0.0 and math.isfinite(h)):
+                raise ValueError(f"dt must be a finite number > 0, got {dt}")
+            self._refresh_yaw(self._x[_KEY].copy(), h)
+        c2 = self._cmd2
+        np.maximum(c2, self._lo, out=c2)
+        np.minimum(c2, self._hi, out=c2)
+
+        # 1. actuators (rows: rudder, speed), exact rate-limited first-order lag
+        act = v["act"]
+        e0 = c2 - act
+        ae = np.abs(e0)
+        sgn = np.sign(e0)
+        lim = self._lim_dif * sgn
+        lim += self._lim_avg  # the limit in the direction of motion
+        ts = ae / lim
+        ts -= self._tau  # time on the rate limit
+        np.maximum(ts, 0.0, out=ts)
+        np.minimum(ts, h, out=ts)
+        emid = lim * ts
+        np.subtract(ae, emid, out=emid)
+        ex = ts - h
+        ex *= self._inv_tau
+        eend = np.exp(ex, out=ex)
+        eend *= emid
+        integ = ae + emid
+        integ *= ts
+        integ *= 0.5
+        emid -= eend
+        emid *= self._tau
+        integ += emid  # ∫|e| dt
+        integ *= sgn
+        area = c2 * h
+        area -= integ  # ∫y dt
+        eend *= sgn
+        np.subtract(c2, eend, out=act)
+        u = area[0] * (1.0 / h)  # mean rudder over the step
+        dist = area[1]  # distance run through the water
+
+        # 2. yaw
+        if self._any_scaled:
+            ratio = dist * self._ratio_w
+            ratio += self._ratio_c
+            if ratio.tobytes() != self._x[_KEY].tobytes():
+                self._refresh_yaw(ratio, h)
+        r = v["yaw_rate"]
+        ku = self._K * u
+        bu = self._b * u
+        d0 = r - ku
+        g0 = self._p1 * r
+        g0 += v["y"]
+        g0 -= bu
+        out = self._C1 * d0
+        g0 = self._C2 * g0
+        out += g0  # rows: d(h), g(h), ∫d dt
+        r1 = out[0] + ku
+        dpsi = ku * h
+        dpsi += out[2]
+        cap = self._cap
+        over = np.abs(r1)
+        over -= cap
+        y1 = out[1] + bu
+        if _fast_max(over) > 0.0:
+            sat = over > 0.0
+            dpsi, r1 = self._apply_cap(sat, r, r1, dpsi, cap, h)
+            y1 -= self._p1 * r1
+            np.copyto(y1, r1 * self._y_cap_factor, where=sat)
+        else:
+            y1 -= self._p1 * r1
+        v["y"][...] = y1
+        r[...] = r1
+
+        # 3. heading and position (exact arc); one sine gives cos ψm, sin ψm, cos ψ1, sin ψ1, sin(Δψ/2)
+        ang = self._ang
+        half = np.multiply(dpsi, 0.5, out=ang[4])
+        psi = v["heading"]
+        np.add(psi, half, out=ang[1])
+        psi1 = np.add(psi, dpsi, out=ang[3])
+        psi1 += math.pi
+        np.mod(psi1, _TWO_PI, out=psi1)
+        psi1 -= math.pi
+        np.add(self._ang_odd, _HALF_PI, out=self._ang_even)
+        half += np.copysign(1e-300, half)  # never 0, so sin(x)/x is finite (== 1 at 0)
+        sn = np.sin(ang, out=self._sin)
+        chord = sn[4] / half
+        chord *= dist
+        psi[...] = psi1
+        pos = v["pos"]
+        vel = v["vel"]
+        pos += chord * sn[0:2]
+        np.multiply(v["speed"], sn[2:4], out=vel)
+        if current is not None:
+            cur = self._cur
+            pos += cur * h
+            vel += cur
+        vn = v["vel_north"]
+        ve = v["vel_east"]
+        np.hypot(vn, ve, out=v["sog"])
+        # -atan2(0 - ve, vn) is atan2(ve, vn) except that the result lies in [-π, π)
+        cog = np.arctan2(np.subtract(0.0, ve, out=self._tmp), vn, out=v["cog"])
+        np.negative(cog, out=cog)
+
+    def _apply_cap(
+        self, sat: np.ndarray, r0: np.ndarray, r1: np.ndarray, dpsi: np.ndarray, cap: np.ndarray, h: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Clip the turn rate at the cap (see the module docstring, item 3)."""
+        s = np.sign(r1)
+        rb = s * r1
+        ra = np.minimum(s * r0, cap)
+        excess = 0.5 * (rb - cap) ** 2 / np.maximum(rb - ra, 1e-300) * h
+        dpsi_cap = s * np.minimum(s * dpsi - excess, cap * h)
+        r_cap = s * cap
+        return np.where(sat, dpsi_cap, dpsi), np.where(sat, r_cap, r1)

@@ -1,0 +1,309 @@
+"""D* Lite and A* against an independent Dijkstra (scipy.sparse.csgraph) built here from the edge-cost definition."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from sb3_colregs.planning.astar import AStar
+from sb3_colregs.planning.dstar_lite import DStarLite
+
+MOVES4 = [(1, 0), (0, 1), (-1, 0), (0, -1)]
+MOVES8 = [*MOVES4, (1, 1), (1, -1), (-1, 1), (-1, -1)]
+
+
+def edge_weight(cost: np.ndarray, a: tuple[int, int], b: tuple[int, int], cell: float = 1.0) -> float:
+    """Brief's definition: step length × (cost[a] + cost[b]) / 2, inf past a blocked corner."""
+    di, dj = b[0] - a[0], b[1] - a[1]
+    if di and dj and (np.isinf(cost[a[0] + di, a[1]]) or np.isinf(cost[a[0], a[1] + dj])):
+        return math.inf
+    return math.hypot(di, dj) * cell * (cost[a] + cost[b]) / 2.0
+
+
+def oracle_graph(cost: np.ndarray, connectivity: int, cell: float = 1.0) -> csr_matrix:
+    """Sparse directed graph over flat cells i * cols + j, built edge by edge from :func:`edge_weight`."""
+    rows, cols = cost.shape
+    src, dst, w = [], [], []
+    for i in range(rows):
+        for j in range(cols):
+            for di, dj in MOVES8 if connectivity == 8 else MOVES4:
+                k, m = i + di, j + dj
+                if 0 <= k < rows and 0 <= m < cols:
+                    c = edge_weight(cost, (i, j), (k, m), cell)
+                    if math.isfinite(c):
+                        src.append(i * cols + j)
+                        dst.append(k * cols + m)
+                        w.append(c)
+    return csr_matrix((w, (src, dst)), shape=(rows * cols, rows * cols))
+
+
+def oracle_cost(cost: np.ndarray, start, goal, connectivity: int, cell: float = 1.0) -> float:
+    cols = cost.shape[1]
+    dist = dijkstra(oracle_graph(cost, connectivity, cell), directed=True, indices=start[0] * cols + start[1])
+    return float(dist[goal[0] * cols + goal[1]])
+
+
+def check_path(path, cost_value, grid, start, goal, connectivity, cell: float = 1.0) -> None:
+    """Contiguous, in the grid, through free cells, corner rule respected, cost = sum of step costs."""
+    assert path[0] == tuple(start) and path[-1] == tuple(goal)
+    moves = MOVES8 if connectivity == 8 else MOVES4
+    total = 0.0
+    for a, b in zip(path[:-1], path[1:]):
+        assert (b[0] - a[0], b[1] - a[1]) in moves
+        assert np.isfinite(grid[a]) and np.isfinite(grid[b])
+        step = edge_weight(grid, a, b, cell)
+        assert math.isfinite(step), f"corner cut {a}->{b}"
+        total += step
+    assert cost_value == pytest.approx(total, rel=1e-12)
+
+
+def random_map(rng: np.random.Generator, shape=(18, 24), uniform: bool = False):
+    rows, cols = shape
+    grid = np.ones(shape)
+    if not uniform:
+        grid += rng.integers(0, 4, size=shape) * rng.random(shape)
+    grid[rng.random(shape) < rng.uniform(0.05, 0.35)] = np.inf
+    free = np.argwhere(np.isfinite(grid))
+    start, goal = (tuple(int(v) for v in free[k]) for k in rng.choice(len(free), 2, replace=False))
+    return grid, start, goal
+
+
+def octile(a, b) -> float:
+    dx, dy = abs(a[0] - b[0]), abs(a[1] - b[1])
+    return max(dx, dy) + (math.sqrt(2.0) - 1.0) * min(dx, dy)
+
+
+@pytest.mark.parametrize("connectivity", [8, 4])
+def test_initial_plan_matches_dijkstra(connectivity: int) -> None:
+    rng = np.random.default_rng(1234 + connectivity)
+    for trial in range(40):
+        # Every third map has uniform costs: plateaus of equal keys (the float-tie trap).
+        grid, start, goal = random_map(rng, uniform=trial % 3 == 0)
+        cell = 1.0 if trial % 2 else 7.5
+        expected = oracle_cost(grid, start, goal, connectivity, cell)
+        planner = DStarLite(grid, start, goal, connectivity=connectivity, cell_size=cell)
+        path, cost = planner.plan()
+        astar_path, astar_cost = AStar(grid, connectivity=connectivity, cell_size=cell).search(start, goal)
+        if math.isinf(expected):
+            assert (path, cost) == ([], math.inf)
+            assert planner.rhs_value(start) == math.inf
+            assert (astar_path, astar_cost) == ([], math.inf)
+            continue
+        assert cost == pytest.approx(expected, rel=1e-9)
+        assert astar_cost == pytest.approx(expected, rel=1e-9)
+        check_path(path, cost, grid, start, goal, connectivity, cell)
+        check_path(astar_path, astar_cost, grid, start, goal, connectivity, cell)
+        assert planner.stats["tie_rescans"] == 0
+
+
+def test_open_plateau_large_uniform_grid() -> None:
+    """A 60×80 obstacle-free uniform grid: every cell of the start–goal parallelogram has the same key."""
+    grid = np.ones((60, 80))
+    start, goal = (3, 2), (51, 77)
+    path, cost = DStarLite(grid, start, goal).plan()
+    dx, dy = 48, 75
+    assert cost == pytest.approx((dy - dx) + math.sqrt(2.0) * dx, rel=1e-12)
+    check_path(path, cost, grid, start, goal, 8)
+
+
+@pytest.mark.parametrize("connectivity", [8, 4])
+def test_incremental_updates_and_start_moves_match_dijkstra(connectivity: int) -> None:
+    rng = np.random.default_rng(99 + connectivity)
+    for trial in range(10):
+        grid, start, goal = random_map(rng, shape=(16, 20), uniform=trial % 2 == 0)
+        planner = DStarLite(grid, start, goal, connectivity=connectivity)
+        path, cost = planner.plan()
+        km = 0.0
+        for _ in range(12):
+            kind = rng.integers(5)
+            m = int(rng.integers(1, 12))
+            cells = np.column_stack([rng.integers(0, grid.shape[0], m), rng.integers(0, grid.shape[1], m)])
+            cells = cells[[tuple(c) not in (planner.start, goal) for c in cells]]
+            if kind == 0:  # cost increases
+                new = np.where(np.isfinite(grid[cells[:, 0], cells[:, 1]]),
+                               grid[cells[:, 0], cells[:, 1]] * rng.uniform(1.0, 4.0, len(cells)), np.inf)
+            elif kind == 1:  # cost decreases (never below 1)
+                new = np.maximum(1.0, grid[cells[:, 0], cells[:, 1]] * rng.uniform(0.2, 1.0, len(cells)))
+                new[np.isinf(new)] = np.inf
+            elif kind == 2:  # new blockages, preferably on the current path
+                if path:
+                    on_path = np.array(path[1:-1] or [path[0]])[rng.integers(0, max(1, len(path) - 2), 2)]
+                    cells = np.vstack([cells, on_path])
+                    cells = cells[[tuple(c) not in (planner.start, goal) for c in cells]]
+                new = np.full(len(cells), np.inf)
+            elif kind == 3:  # removals of blockages
+                blocked = np.argwhere(np.isinf(grid))
+                cells = blocked[rng.choice(len(blocked), min(m, len(blocked)), replace=False)]
+                new = 1.0 + rng.random(len(cells)) * 3.0
+            else:  # the ship moves along its path, then something changes
+                if len(path) > 2:
+                    steps = int(rng.integers(1, min(5, len(path) - 1)))
+                    for nxt in path[1 : steps + 1]:
+                        km += octile(planner.start, nxt) if connectivity == 8 else (
+                            abs(planner.start[0] - nxt[0]) + abs(planner.start[1] - nxt[1]))
+                        planner.move_start(nxt)
+                new = 1.0 + rng.random(len(cells))
+            grid[cells[:, 0], cells[:, 1]] = new
+            planner.update_costs(cells, new)
+            assert planner.km == pytest.approx(km, rel=1e-12, abs=1e-12)
+            path, cost = planner.plan()
+            start = planner.start
+            expected = oracle_cost(grid, start, goal, connectivity)
+            if math.isinf(expected):
+                assert (path, cost) == ([], math.inf)
+                assert planner.rhs_value(start) == math.inf
+            else:
+                assert cost == pytest.approx(expected, rel=1e-9)
+                check_path(path, cost, grid, start, goal, connectivity)
+        assert planner.stats["tie_rescans"] == 0
+
+
+def test_float_key_ties_under_blockages_and_start_moves() -> None:
+    """Uniform costs (keys equal up to ulps) with blockages on the path and start moves: the float-tie trap.
+
+    With exact lexicographic key comparison this configuration gives wrong costs / a non-terminating path walk on
+    several of the ~240 replans (checked by setting ``KEY_QUANTUM`` to 1e-18); with the quantised keys none.
+    """
+    rng = np.random.default_rng(2)
+    for _ in range(25):
+        grid, start, goal = random_map(rng, shape=(14, 18), uniform=True)
+        grid[np.isinf(grid) & (rng.random(grid.shape) < 0.7)] = 1.0
+        planner = DStarLite(grid, start, goal)
+        path, _ = planner.plan()
+        for _ in range(10):
+            m = int(rng.integers(1, 6))
+            cells = np.column_stack([rng.integers(0, 14, m), rng.integers(0, 18, m)])
+            if len(path) > 3:
+                cells = np.vstack([cells, np.array(path)[rng.integers(1, len(path) - 1, 2)]])
+            cells = cells[[tuple(c) not in (planner.start, goal) for c in cells]]
+            new = np.where(rng.random(len(cells)) < 0.5, np.inf, 1.0)
+            if len(path) > 2 and rng.random() < 0.5:
+                planner.move_start(path[1])
+            grid[cells[:, 0], cells[:, 1]] = new
+            planner.update_costs(cells, new)
+            path, cost = planner.plan()
+            expected = oracle_cost(grid, planner.start, goal, 8)
+            if math.isinf(expected):
+                assert (path, cost) == ([], math.inf)
+            else:
+                assert cost == pytest.approx(expected, rel=1e-9)
+                check_path(path, cost, grid, planner.start, goal, 8)
+        assert planner.stats["tie_rescans"] == 0
+
+
+def test_moving_obstacle_sequence_matches_dijkstra() -> None:
+    """A blob sweeping across the route while the ship advances one cell per step (the benchmark's pattern)."""
+    grid = np.ones((30, 40))
+    grid[5:12, 15:18] = np.inf
+    start, goal = (15, 1), (15, 38)
+    planner = DStarLite(grid, start, goal)
+    path, _ = planner.plan()
+    blob: list[tuple[int, int]] = []
+    for step in range(24):
+        old = list(blob)
+        blob = [(r, c) for r in range(step, step + 3) for c in range(20, 23)]
+        freed = [c for c in old if c not in blob]
+        cells = freed + blob
+        values = [1.0] * len(freed) + [np.inf] * len(blob)
+        for c, v in zip(cells, values):
+            grid[c] = v
+        planner.move_start(path[1])
+        planner.update_costs(cells, values)
+        path, cost = planner.plan()
+        assert cost == pytest.approx(oracle_cost(grid, planner.start, goal, 8), rel=1e-9)
+        check_path(path, cost, grid, planner.start, goal, 8)
+
+
+def test_corner_rule_blocks_diagonal_and_update_reopens_it() -> None:
+    grid = np.ones((2, 2))
+    grid[0, 1] = np.inf
+    planner = DStarLite(grid, (0, 0), (1, 1))
+    path, cost = planner.plan()
+    assert path == [(0, 0), (1, 0), (1, 1)] and cost == pytest.approx(2.0)
+    planner.update_costs([(0, 1)], [1.0])  # the diagonal becomes legal
+    path, cost = planner.plan()
+    assert path == [(0, 0), (1, 1)] and cost == pytest.approx(math.sqrt(2.0))
+    planner.update_costs(np.array([[1, 0]]), np.array([np.inf]))  # blocked again from the other side
+    path, cost = planner.plan()
+    assert path == [(0, 0), (0, 1), (1, 1)] and cost == pytest.approx(2.0)
+
+
+def test_hand_computed_cost_multipliers() -> None:
+    # Straight row: 1 → 3 → 1 costs (1+3)/2 + (3+1)/2 = 4; the detour over the top row costs 2√2·1 = 2.83.
+    grid = np.array([[1.0, 1.0, 1.0], [1.0, 3.0, 1.0]])
+    path, cost = DStarLite(grid, (1, 0), (1, 2)).plan()
+    assert path == [(1, 0), (0, 1), (1, 2)] and cost == pytest.approx(2.0 * math.sqrt(2.0))
+    path4, cost4 = DStarLite(grid, (1, 0), (1, 2), connectivity=4).plan()
+    assert cost4 == pytest.approx(4.0)  # straight (4.0) ties the detour (1+1+1+1 = 4.0)
+
+
+def test_unreachable_goal_and_recovery() -> None:
+    grid = np.ones((10, 10))
+    grid[:, 5] = np.inf
+    planner = DStarLite(grid, (2, 1), (7, 8))
+    assert planner.plan() == ([], math.inf)
+    assert planner.rhs_value((2, 1)) == math.inf
+    planner.update_costs([(9, 5)], [1.0])
+    path, cost = planner.plan()
+    assert cost == pytest.approx(oracle_cost(grid_with(grid, (9, 5), 1.0), (2, 1), (7, 8), 8), rel=1e-9)
+    planner.update_costs([(9, 5)], [np.inf])
+    assert planner.plan() == ([], math.inf)
+    assert planner.rhs_value((2, 1)) == math.inf
+
+
+def grid_with(grid: np.ndarray, cell, value: float) -> np.ndarray:
+    out = grid.copy()
+    out[cell] = value
+    return out
+
+
+def test_start_equals_goal_and_blocked_start_after_update() -> None:
+    grid = np.ones((4, 4))
+    assert DStarLite(grid, (1, 1), (1, 1)).plan() == ([(1, 1)], 0.0)
+    planner = DStarLite(grid, (0, 0), (3, 3))
+    planner.plan()
+    planner.update_costs([(0, 0)], [np.inf])
+    assert planner.plan() == ([], math.inf)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"cost_grid": np.ones(5)}, "2-D"),
+        ({"cost_grid": np.full((3, 3), 0.5)}, "< 1"),
+        ({"cost_grid": np.where(np.eye(3) > 0, np.nan, 1.0)}, "NaN"),
+        ({"connectivity": 6}, "connectivity"),
+        ({"start": (5, 0)}, "start"),
+        ({"goal": (0, -1)}, "goal"),
+        ({"start": (1, 1)}, "blocked"),
+        ({"goal": (1, 1)}, "blocked"),
+        ({"cell_size": 0.0}, "cell_size"),
+        ({"current": np.zeros((3, 3, 2))}, "speed"),
+        ({"current": np.zeros((3, 2, 2)), "speed": 1.0}, "shape"),
+        ({"speed": -1.0}, "speed"),
+    ],
+)
+def test_constructor_value_errors(kwargs, match) -> None:
+    grid = np.ones((3, 3))
+    grid[1, 1] = np.inf
+    args = {"cost_grid": grid, "start": (0, 0), "goal": (2, 2), **kwargs}
+    with pytest.raises(ValueError, match=match):
+        DStarLite(**args)
+
+
+def test_update_value_errors() -> None:
+    planner = DStarLite(np.ones((3, 3)), (0, 0), (2, 2))
+    with pytest.raises(ValueError, match="outside"):
+        planner.update_costs([(3, 0)], [2.0])
+    with pytest.raises(ValueError, match="same length"):
+        planner.update_costs([(1, 0), (1, 1)], [2.0])
+    with pytest.raises(ValueError, match="< 1"):
+        planner.update_costs([(1, 0)], [0.0])
+    with pytest.raises(ValueError, match="NaN"):
+        planner.update_costs([(1, 0)], [np.nan])
+    with pytest.raises(ValueError, match="outside"):
+        planner.move_start((0, 9))
