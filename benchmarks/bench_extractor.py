@@ -14,10 +14,10 @@ Usage::
 
     python benchmarks/bench_extractor.py [--threads 2] [--repeats 5] [--quick]
 
-``torch.set_num_threads(--threads)``: default 2 = the cores of the development machine (torch's own
-default may oversubscribe a shared box); batch-1 latency is also reported with 1 thread, which
-avoids the intra-op synchronisation that dominates tiny matmuls. Timings are medians over repeats
-after a warm-up.
+``torch.set_num_threads(--threads)``: default 1. On the shared 2-core development machine two intra-op
+threads made a small SAC run 12× *slower* (each op waits for a core another process holds); on a
+dedicated machine try ``--threads`` = physical cores. Batch-1 latency is reported for 1 and
+``--threads`` threads. Timings are medians over repeats after a warm-up (p50/p99 over calls).
 """
 
 from __future__ import annotations
@@ -139,13 +139,15 @@ def latency(name: str, threads: int, n_calls: int) -> tuple[float, float]:
     return float(np.percentile(ms, 50)), float(np.percentile(ms, 99))
 
 
-def gradient_steps_per_s(label: str, repeats: int, steps: int) -> float:
+def gradient_steps_per_s(label: str, repeats: int, steps: int, overrides: dict | None = None) -> float:
     if label == "mlp":
         env: gym.Env = FlattenObservation(FakeWindowEnv())
         kwargs = dict(batch_size=256, buffer_size=2000, policy_kwargs=dict(net_arch=[256, 256]))
         model = _filled_model(env, "MlpPolicy", kwargs, 600)
     else:
-        model = _filled_model(FakeWindowEnv(), "MultiInputPolicy", sac_kwargs(label, buffer_size=2000), 600)
+        kwargs = sac_kwargs(label, buffer_size=2000)
+        kwargs["policy_kwargs"]["features_extractor_kwargs"].update(overrides or {})
+        model = _filled_model(FakeWindowEnv(), "MultiInputPolicy", kwargs, 600)
     model.train(gradient_steps=2, batch_size=256)
     return steps / _median_time(lambda: model.train(gradient_steps=steps, batch_size=256), repeats)
 
@@ -173,7 +175,7 @@ def extractor_fwd_bwd_ms(naive: bool, repeats: int) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--threads", type=int, default=2, help="torch.set_num_threads for throughput runs")
+    parser.add_argument("--threads", type=int, default=1, help="torch.set_num_threads for throughput runs")
     parser.add_argument("--repeats", type=int, default=5, help="timed repeats (median reported)")
     parser.add_argument("--quick", action="store_true", help="fewer calls/steps (smoke run)")
     args = parser.parse_args()
@@ -181,15 +183,22 @@ def main() -> None:
     print(f"torch {th.__version__}, interop threads {th.get_num_interop_threads()}, {args.repeats} repeats")
     print("\n| decision latency, batch 1, model.predict | threads | p50 ms | p99 ms |\n|---|---|---|---|")
     for name in ("paper", "cpu"):
-        for threads in sorted({1, args.threads}):
+        for threads in sorted({1, 2, args.threads}):
             p50, p99 = latency(name, threads, n_calls)
             print(f"| {name} | {threads} | {p50:.2f} | {p99:.2f} |", flush=True)
 
     th.set_num_threads(args.threads)
     print(f"\n| SAC gradient steps/s, batch 256 ({args.threads} threads) | steps/s |\n|---|---|")
-    for label, steps in (("mlp", 20), ("cpu", 10), ("paper", 2)):
+    runs = (
+        ("mlp", "mlp", 20, None),
+        ("cpu", "cpu", 6, None),
+        ("cpu + GAT edge values", "cpu", 6, {"gat_edge_values": True}),
+        ("paper", "paper", 2, None),
+    )
+    for label, preset, steps, overrides in runs:
         n = max(1, steps // 2) if args.quick else steps
-        print(f"| {label} | {gradient_steps_per_s(label, args.repeats, n):.2f} |", flush=True)
+        rate = gradient_steps_per_s(preset, args.repeats, n, overrides)
+        print(f"| {label} | {rate:.2f} |", flush=True)
 
     print(f"\n| paper extractor fwd+bwd, batch 256 ({args.threads} threads) | ms |\n|---|---|")
     for naive in (False, True):

@@ -102,7 +102,7 @@ def run(seed: int, repeats: int, steps: int) -> dict[str, dict[str, list[float]]
         # ---------------- initial plan
         t_build, planner = timed(lambda: DStarLite(grid, start, goal))
         t_plan, (path, cost) = timed(planner.plan)
-        t_astar, (a_path, a_cost) = timed(lambda: astar.search(start, goal))
+        t_astar, (_, a_cost) = timed(lambda: astar.search(start, goal))
         assert abs(cost - a_cost) <= 1e-9 * cost, (cost, a_cost)
         if keep:
             add("initial", "dstar", t_plan)
@@ -155,7 +155,7 @@ def run(seed: int, repeats: int, steps: int) -> dict[str, dict[str, list[float]]
                 nxt = planner.start
             astar.update_costs(cells, values)
 
-            def replan(cells=cells, values=values, nxt=nxt):
+            def replan(cells=cells, values=values, nxt=nxt, planner=planner):
                 planner.move_start(nxt)
                 planner.update_costs(cells, values)
                 return planner.plan()
@@ -178,7 +178,11 @@ def octile(a: Cell, b: Cell) -> float:
 
 
 def sweep(seed: int, repeats: int) -> None:
-    """Incremental repair vs fresh search for blobs of radius r on the path at goal-distance fraction ρ."""
+    """Incremental repair vs fresh search for blobs of radius r on the path at goal-distance fraction ρ.
+
+    For each ρ, three path points (the one whose octile goal distance is closest to ρ × the start's, and the
+    points 15 cells before and after it) are used; an entry is the mean over them of the minimum over repeats.
+    """
     rng = np.random.default_rng(seed)
     grid = island_grid(rng)
     start, goal = (12, 15), (385, 330)
@@ -186,31 +190,37 @@ def sweep(seed: int, repeats: int) -> None:
     clear_disc(grid, goal, 8)
     path, _ = DStarLite(grid, start, goal).plan()
     remaining = octile(start, goal)
-    fractions = (0.05, 0.1, 0.2, 0.3, 0.5, 0.7, 0.9)
-    radii = (1, 2, 3, 5, 8, 12)
-    print(f"min of {repeats} runs, ms, incremental / fresh (reset + plan); columns: blob radius (cells changed)")
+    fractions = (0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.7, 0.9)
+    radii = (1, 3, 5, 8, 12)
+    print(f"seed {seed}: ms, mean over 3 path points of the min of {repeats} runs, incremental / fresh "
+          "(reset + plan); columns: blob radius (cells changed)")
     header = "".join(f" r={r:<2d}({len(blob_cells((200.0, 200.0), r, grid.shape)):3d})   " for r in radii)
     print(f"{'rho':>5s} {header}")
     for frac in fractions:
-        k = int(np.argmin([abs(octile(p, goal) / remaining - frac) for p in path]))
+        k0 = int(np.argmin([abs(octile(p, goal) / remaining - frac) for p in path]))
+        points = [path[min(max(k, 1), len(path) - 2)] for k in (k0 - 15, k0, k0 + 15)]
         row = []
         for radius in radii:
-            cells = [c for c in blob_cells(path[k], radius, grid.shape) if c not in (start, goal)]
-            blocked = [np.inf] * len(cells)
-            t_inc, t_fresh = [], []
-            for _ in range(repeats):
-                planner = DStarLite(grid, start, goal)
-                planner.plan()
-                t, (_, c_inc) = timed(lambda p=planner, c=cells, b=blocked: (p.update_costs(c, b), p.plan())[1])
-                t_inc.append(t)
-                planner = DStarLite(grid, start, goal)
-                planner.plan()
-                t, (_, c_fresh) = timed(lambda p=planner, c=cells, b=blocked: (
-                    p.graph.set_costs(c, b), p.reset(), p.plan())[2])
-                t_fresh.append(t)
-                assert c_inc == c_fresh or abs(c_inc - c_fresh) <= 1e-9 * c_fresh
-            row.append(f"{1e3 * min(t_inc):6.1f}/{1e3 * min(t_fresh):5.1f}  ")
-        print(f"{frac:5.2f} " + "".join(row))
+            inc, fresh = [], []
+            for centre in points:
+                cells = [c for c in blob_cells(centre, radius, grid.shape) if c not in (start, goal)]
+                blocked = [np.inf] * len(cells)
+                t_inc, t_fresh = [], []
+                for _ in range(repeats):
+                    planner = DStarLite(grid, start, goal)
+                    planner.plan()
+                    t, (_, c_inc) = timed(lambda p=planner, c=cells, b=blocked: (p.update_costs(c, b), p.plan())[1])
+                    t_inc.append(t)
+                    planner = DStarLite(grid, start, goal)
+                    planner.plan()
+                    t, (_, c_fresh) = timed(lambda p=planner, c=cells, b=blocked: (
+                        p.graph.set_costs(c, b), p.reset(), p.plan())[2])
+                    t_fresh.append(t)
+                    assert c_inc == c_fresh or abs(c_inc - c_fresh) <= 1e-9 * c_fresh
+                inc.append(min(t_inc))
+                fresh.append(min(t_fresh))
+            row.append(f"{1e3 * np.mean(inc):6.1f}/{1e3 * np.mean(fresh):5.1f}  ")
+        print(f"{frac:5.2f} " + "".join(row), flush=True)
 
 
 def p90(values: list[float]) -> float:

@@ -124,12 +124,13 @@ def test_distance_to_square_exact_near_and_bounded_far(square_chart: Chart):
         # Elsewhere: never below the true distance (the value is the distance to a coastline point).
         assert np.all(answer >= d - 1e-9)
         # Upper bound for convex land: with c the cell centre (|p − c| ≤ τ = res/√2) and q the coastline
-        # point nearest to c (or to a field node at most G from p), the supporting half-plane at q gives
-        # d(p) ≥ h := d(c) − τ while |p − q| = sqrt(h'² + τ'²) ≤ h' + τ'²/(2h), plus s/2 for the sampled q.
+        # point nearest to c or to a field node g, |p − g| ≤ G: the supporting half-plane at q (normal n)
+        # holds the land, so h = (p − q)·n ≤ d(p) and h ≥ d(g) − G ≥ d(p) − 2G, while the tangential part of
+        # p − q is at most G: |p − q| = sqrt(h² + τ²) ≤ d(p) + G²/(2(d − 2G)); plus s/2 = res/8 for sampling.
         tau = RES / math.sqrt(2.0)
         g = tau + chart_mod.FAR_STRIDE * RES / math.sqrt(2.0)
-        far = d > 3 * g
-        bound = g**2 / (2.0 * (d[far] - g)) + RES / 8.0
+        far = d > 4 * g
+        bound = g**2 / (2.0 * (d[far] - 2 * g)) + RES / 8.0
         assert np.all(answer[far] - d[far] <= bound)
 
 
@@ -145,8 +146,8 @@ def test_distance_field_matches_analytic_values(square_chart: Chart):
     assert np.all(field >= d - 1e-9)
     # Same convex bound as above, with p = c.
     g = chart_mod.FAR_STRIDE * RES / math.sqrt(2.0)
-    far = d > 3 * g
-    assert np.all(field[far] - d[far] <= g**2 / (2.0 * (d[far] - g)) + RES / 8.0)
+    far = d > 4 * g
+    assert np.all(field[far] - d[far] <= g**2 / (2.0 * (d[far] - 2 * g)) + RES / 8.0)
 
 
 def test_distance_to_circle_in_the_exact_band():
@@ -170,7 +171,7 @@ def _wall_chart(normal: float, dist: float, origin: np.ndarray) -> Chart:
     v = np.array([-u[1], u[0]])
     c = origin + u * dist
     poly = Polygon([c - 1e4 * v, c + 1e4 * v, c + 1e4 * v + 1e3 * u, c - 1e4 * v + 1e3 * u])
-    return Chart([poly], area=(-5000.0, 15000.0, -5000.0, 15000.0), resolution=25.0)
+    return Chart([poly], area=(2500.0, 7500.0, 2500.0, 7500.0), resolution=25.0)
 
 
 @pytest.mark.parametrize(("normal_deg", "heading_deg"), [(0.0, 0.0), (37.0, -80.0), (200.0, 170.0)])
@@ -224,11 +225,12 @@ def test_sector_ranges_special_cases(square_chart: Chart, random_chart):
 
 def test_segments_clear_hand_cases(square_chart: Chart, random_chart):
     ch = square_chart
-    p0 = np.array([[N0 - 5.0, 100.0], [100.0, 450.0], [N0 - 10.0, E0 - 10.0], [900.0, 100.0], [N0 - 5.0, 100.0]])
-    p1 = np.array([[N0 - 5.0, 900.0], [900.0, 450.0], [N0 + 10.0, E0 - 30.0], [900.0, 900.0], [N0 - 5.0, 900.0]])
+    p0 = np.array([[N0 - 5.0, 100.0], [100.0, 450.0], [N0 - 10.0, E0 + 10.0], [900.0, 100.0], [N0 - 5.0, 100.0]])
+    p1 = np.array([[N0 - 5.0, 900.0], [900.0, 450.0], [N0 + 10.0, E0 - 10.0], [900.0, 900.0], [N0 - 5.0, 900.0]])
     # Parallel 5 m off the edge; through the island; diagonal touching the corner; far; same as first.
     np.testing.assert_array_equal(ch.segments_clear(p0, p1, clearance=4.0), [True, False, False, True, True])
     np.testing.assert_array_equal(ch.segments_clear(p0, p1, clearance=5.0), [False, False, False, True, False])
+    assert not ch.segments_clear(p0[2:3], p1[2:3], clearance=0.0)[0]  # touching the corner is not clear
     assert ch.segments_clear(p0[:1], p0[:1])[0]  # degenerate segment in water
     rch, land = random_chart
     rng = np.random.default_rng(1)

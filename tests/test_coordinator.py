@@ -10,6 +10,7 @@ import shapely
 
 from sb3_colregs.planning.coordinator import Coordinator, CoordinatorConfig, UnreachableGoalError
 from sb3_colregs.world.chart import Chart
+from sb3_colregs.world.current import CurrentField
 
 RES = 25.0
 START = np.array([1012.5, 2012.5])  # cell centres: the grid path is one straight column
@@ -121,8 +122,9 @@ def test_intermittent_cross_track_error_does_not_accumulate(open_chart: Chart) -
     assert len(co.replan_log) == 1
 
 
-def test_request_replan_avoids_predicted_obstacle_and_respects_cooldown(open_chart: Chart) -> None:
-    cfg = CoordinatorConfig(obstacle_radius=300.0, obstacle_factor=10.0, replan_cooldown=20.0)
+@pytest.mark.parametrize("planner", ["dstar", "two_level"])
+def test_request_replan_avoids_predicted_obstacle_and_respects_cooldown(open_chart: Chart, planner: str) -> None:
+    cfg = CoordinatorConfig(obstacle_radius=300.0, obstacle_factor=10.0, replan_cooldown=20.0, planner=planner)
     co = Coordinator(open_chart, cfg)
     co.plan(START, GOAL)
     ship = np.array([2000.0, 2012.5])
@@ -143,6 +145,16 @@ def test_request_replan_avoids_predicted_obstacle_and_respects_cooldown(open_cha
     assert co.update(ship, 0.0, 50.0).replanned
     np.testing.assert_allclose(co.route[:, 1], START[1], atol=1e-6)
     np.testing.assert_array_equal(co.costs, co.base_costs)
+
+
+def test_uniform_current_keeps_the_straight_route(open_chart: Chart) -> None:
+    """In a uniform current the time-optimal track between two points is the straight line."""
+    current = CurrentField(uniform=(0.0, 1.0))
+    co = Coordinator(open_chart, CoordinatorConfig(planner="two_level"), current=current, ship_speed=5.0)
+    route = co.plan(START, GOAL)
+    np.testing.assert_allclose(route[:, 1], START[1], atol=1e-6)
+    with pytest.raises(ValueError, match="ship_speed"):
+        Coordinator(open_chart, current=current)
 
 
 def test_unreachable_goal_raises_at_plan_time() -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -62,7 +63,7 @@ def oracle_cost(cost, current, speed, start, goal, connectivity=8, cell=1.0) -> 
 
 
 def path_time(path, cost, current, speed, cell=1.0) -> float:
-    return sum(travel_time(cost, current, speed, a, b, cell) for a, b in zip(path[:-1], path[1:]))
+    return sum(travel_time(cost, current, speed, a, b, cell) for a, b in itertools.pairwise(path))
 
 
 def random_current(rng: np.random.Generator, shape, peak: float) -> np.ndarray:
@@ -79,7 +80,7 @@ def random_current(rng: np.random.Generator, shape, peak: float) -> np.ndarray:
 @pytest.mark.parametrize("connectivity", [8, 4])
 def test_current_aware_plan_matches_directed_dijkstra(connectivity: int) -> None:
     rng = np.random.default_rng(7 + connectivity)
-    for trial in range(20):
+    for _ in range(20):
         shape = (14, 17)
         grid = 1.0 + rng.integers(0, 3, shape) * rng.random(shape)
         grid[rng.random(shape) < 0.2] = np.inf

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -52,7 +53,7 @@ def check_path(path, cost_value, grid, start, goal, connectivity, cell: float = 
     assert path[0] == tuple(start) and path[-1] == tuple(goal)
     moves = MOVES8 if connectivity == 8 else MOVES4
     total = 0.0
-    for a, b in zip(path[:-1], path[1:]):
+    for a, b in itertools.pairwise(path):
         assert (b[0] - a[0], b[1] - a[1]) in moves
         assert np.isfinite(grid[a]) and np.isfinite(grid[b])
         step = edge_weight(grid, a, b, cell)
@@ -62,7 +63,6 @@ def check_path(path, cost_value, grid, start, goal, connectivity, cell: float = 
 
 
 def random_map(rng: np.random.Generator, shape=(18, 24), uniform: bool = False):
-    rows, cols = shape
     grid = np.ones(shape)
     if not uniform:
         grid += rng.integers(0, 4, size=shape) * rng.random(shape)
@@ -237,7 +237,7 @@ def test_hand_computed_cost_multipliers() -> None:
     grid = np.array([[1.0, 1.0, 1.0], [1.0, 3.0, 1.0]])
     path, cost = DStarLite(grid, (1, 0), (1, 2)).plan()
     assert path == [(1, 0), (0, 1), (1, 2)] and cost == pytest.approx(2.0 * math.sqrt(2.0))
-    path4, cost4 = DStarLite(grid, (1, 0), (1, 2), connectivity=4).plan()
+    _, cost4 = DStarLite(grid, (1, 0), (1, 2), connectivity=4).plan()
     assert cost4 == pytest.approx(4.0)  # straight (4.0) ties the detour (1+1+1+1 = 4.0)
 
 
@@ -248,7 +248,7 @@ def test_unreachable_goal_and_recovery() -> None:
     assert planner.plan() == ([], math.inf)
     assert planner.rhs_value((2, 1)) == math.inf
     planner.update_costs([(9, 5)], [1.0])
-    path, cost = planner.plan()
+    _, cost = planner.plan()
     assert cost == pytest.approx(oracle_cost(grid_with(grid, (9, 5), 1.0), (2, 1), (7, 8), 8), rel=1e-9)
     planner.update_costs([(9, 5)], [np.inf])
     assert planner.plan() == ([], math.inf)
@@ -307,3 +307,70 @@ def test_update_value_errors() -> None:
         planner.update_costs([(1, 0)], [np.nan])
     with pytest.raises(ValueError, match="outside"):
         planner.move_start((0, 9))
+
+
+# ---------------------------------------------------------------------------------------------- TwoLevelPlanner
+def test_two_level_takes_documented_branch_and_stays_optimal() -> None:
+    from sb3_colregs.planning.two_level import TwoLevelConfig, TwoLevelPlanner
+
+    grid = np.ones((30, 30))
+    grid[10:20, 14] = np.inf
+    start, goal = (2, 2), (27, 27)  # octile start→goal distance 25·√2 ≈ 35.4; 0.25 of it ≈ 8.8 cells
+    planner = TwoLevelPlanner(grid, start, goal, config=TwoLevelConfig(max_incremental_cells=6,
+                                                                       near_goal_fraction=0.25))
+    path, cost = planner.plan()
+    assert cost == pytest.approx(oracle_cost(grid, start, goal, 8), rel=1e-9)
+    cases = [
+        ([(8, 8), (8, 9), (9, 8)], [np.inf] * 3, "incremental"),  # 3 cells, ~18 cells from the goal
+        ([(5, c) for c in range(4, 12)], [5.0] * 8, "fresh"),  # 8 changed cells > 6
+        ([(24, 25)], [np.inf], "fresh"),  # 3.4 cells from the goal < 8.8
+        ([(24, 25)], [np.inf], None),  # no change
+        ([(8, 8), (8, 9), (9, 8)], [1.0] * 3, "incremental"),
+    ]
+    for cells, values, mode in cases:
+        planner.move_start(path[1])
+        for c, v in zip(cells, values):
+            grid[c] = v
+        assert planner.choose_mode(cells, values) == mode
+        planner.update_costs(cells, values)
+        assert planner.last_mode == mode
+        path, cost = planner.plan()
+        assert cost == pytest.approx(oracle_cost(grid, planner.start, goal, 8), rel=1e-9)
+        check_path(path, cost, grid, planner.start, goal, 8)
+    assert (planner.incremental_replans, planner.fresh_replans) == (2, 2)
+
+
+def test_two_level_random_sequence_optimal_in_both_modes() -> None:
+    from sb3_colregs.planning.two_level import TwoLevelConfig, TwoLevelPlanner
+
+    rng = np.random.default_rng(5)
+    grid, start, goal = random_map(rng, shape=(20, 24))
+    planner = TwoLevelPlanner(grid, start, goal, config=TwoLevelConfig(max_incremental_cells=4,
+                                                                       near_goal_fraction=0.3))
+    path, _ = planner.plan()
+    for _ in range(30):
+        if len(path) > 2:
+            planner.move_start(path[1])
+        m = int(rng.integers(1, 8))
+        cells = np.column_stack([rng.integers(0, 20, m), rng.integers(0, 24, m)])
+        cells = cells[[tuple(c) not in (planner.start, goal) for c in cells]]
+        new = np.where(rng.random(len(cells)) < 0.5, np.inf, 1.0 + 2.0 * rng.random(len(cells)))
+        grid[cells[:, 0], cells[:, 1]] = new
+        planner.update_costs(cells, new)
+        path, cost = planner.plan()
+        expected = oracle_cost(grid, planner.start, goal, 8)
+        if math.isinf(expected):
+            assert (path, cost) == ([], math.inf)
+        else:
+            assert cost == pytest.approx(expected, rel=1e-9)
+            check_path(path, cost, grid, planner.start, goal, 8)
+    assert planner.incremental_replans > 0 and planner.fresh_replans > 0
+
+
+def test_two_level_config_validation() -> None:
+    from sb3_colregs.planning.two_level import TwoLevelConfig
+
+    with pytest.raises(ValueError, match="max_incremental_cells"):
+        TwoLevelConfig(max_incremental_cells=-1)
+    with pytest.raises(ValueError, match="near_goal_fraction"):
+        TwoLevelConfig(near_goal_fraction=1.5)

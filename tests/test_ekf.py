@@ -1,6 +1,9 @@
-"""Tests of the target EKF (CV and coordinated-turn models) and the multi-target tracker."""
+"""Tests of the target EKF (CV and coordinated-turn models), the multi-target tracker and the
+predicted-target planner costs."""
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 import pytest
@@ -14,6 +17,13 @@ from sb3_colregs.planning.ekf import (
     cwna_noise,
     radar_measurement_covariance,
 )
+from sb3_colregs.planning.obstacle_costs import (
+    GridGeometry,
+    ObstacleCostLayer,
+    obstacle_multipliers,
+    predicted_obstacle_costs,
+)
+from sb3_colregs.world.chart import Chart
 
 
 def _straight_truth(n_steps: int, dt: float, p0: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -125,36 +135,35 @@ def test_ct_follows_turning_target_where_cv_lags() -> None:
 
 
 def _nees_band_fraction(model: str, n_runs: int, rng: np.random.Generator, accel_filter: float) -> tuple:
-    """Monte-Carlo NEES of a filter on truths drawn from its own (exact) noise model."""
-    dt, n_steps, sigma, accel = 1.0, 120, 10.0, 0.1
+    """Monte-Carlo NEES of filters on truths drawn from their own (exact) noise model.
+
+    The runs are the tracks of one :class:`MultiTargetTracker` (vectorised). Each initial truth is drawn
+    so that ``truth − x̂₀ ~ N(0, P₀)``: the first fix, the given velocity and ω̂₀ = 0 all carry exactly
+    the prior noise the filter assumes.
+    """
+    dt, n_steps, sigma, accel, vel_std, omega_std = 1.0, 150, 10.0, 0.1, 1.0, 0.01
     n = 4 if model == "cv" else 5
-    x0 = np.array([0.0, 0.0, 4.0, 2.0, 0.01])[:n]
+    truth = np.tile(np.array([0.0, 0.0, 4.0, 2.0, 0.0])[:n], (n_runs, 1))
+    if model == "ct":
+        truth[:, 4] = rng.normal(0.0, omega_std, n_runs)
+    tracker = MultiTargetTracker(
+        model, sigma, accel_filter, turn_rate_std=1e-4, init_velocity_std=vel_std, init_turn_rate_std=omega_std
+    )
+    ids = list(range(n_runs))
+    tracker.update(
+        ids,
+        truth[:, :2] + rng.normal(0.0, sigma, (n_runs, 2)),
+        velocity=truth[:, 2:4] + rng.normal(0.0, vel_std, (n_runs, 2)),
+    )
     q = cwna_noise(model, dt, accel, 1e-4)
     nees = np.zeros((n_runs, n_steps))
-    for run in range(n_runs):
-        ekf = TargetEKF(
-            model,
-            sigma,
-            accel_filter,
-            turn_rate_std=1e-4,
-            position=x0[:2] + rng.normal(0.0, sigma, 2),
-            velocity=x0[2:4] + rng.normal(0.0, 1.0, 2),
-            init_velocity_std=1.0,
-            init_turn_rate_std=0.01,
-        )
-        truth = x0.copy()
-        if model == "ct":
-            truth[4] = x0[4] + rng.normal(0.0, 0.01)
-        for k in range(n_steps):
-            if model == "cv":
-                truth = cv_transition(dt) @ truth
-            else:
-                truth = ct_transition(truth[None], dt)[0][0]
-            truth = truth + rng.multivariate_normal(np.zeros(n), q)
-            ekf.predict(dt)
-            ekf.update(truth[:2] + rng.normal(0.0, sigma, 2))
-            e = ekf.state - truth
-            nees[run, k] = e @ np.linalg.solve(ekf.covariance, e)
+    for k in range(n_steps):
+        truth = truth @ cv_transition(dt).T if model == "cv" else ct_transition(truth, dt)[0]
+        truth = truth + rng.multivariate_normal(np.zeros(n), q, n_runs)
+        tracker.predict(dt)
+        tracker.update(ids, truth[:, :2] + rng.normal(0.0, sigma, (n_runs, 2)))
+        e = tracker.states - truth
+        nees[:, k] = np.einsum("mi,mi->m", e, np.linalg.solve(tracker.covariances, e[..., None])[..., 0])
     anees = nees.mean(axis=0)
     lo, hi = stats.chi2.ppf([0.005, 0.995], n_runs * n) / n_runs
     return np.mean((anees > lo) & (anees < hi)), anees.mean(), n
@@ -163,14 +172,14 @@ def _nees_band_fraction(model: str, n_runs: int, rng: np.random.Generator, accel
 @pytest.mark.parametrize("model", ["cv", "ct"])
 def test_nees_consistency_in_chi_square_band(model: str) -> None:
     """Bar-Shalom's ANEES test: N·ANEES ~ χ²(N·n) at each step; 99 % band holds at ≥ 95 % of steps."""
-    frac, mean, n = _nees_band_fraction(model, 40, np.random.default_rng(11), accel_filter=0.1)
+    frac, mean, n = _nees_band_fraction(model, 100, np.random.default_rng(11), accel_filter=0.1)
     assert frac >= 0.95
-    assert abs(mean - n) < 0.15 * n
+    assert abs(mean - n) < 0.1 * n
 
 
 def test_nees_detects_an_overconfident_filter() -> None:
     """The same check fails for a filter whose process noise is 10x too small (the test has power)."""
-    frac, mean, n = _nees_band_fraction("cv", 20, np.random.default_rng(12), accel_filter=0.01)
+    frac, mean, n = _nees_band_fraction("cv", 100, np.random.default_rng(12), accel_filter=0.01)
     assert frac < 0.5 and mean > 2 * n
 
 
@@ -251,3 +260,69 @@ def test_invalid_use_raises() -> None:
         ekf.predict_positions(0.5, 1.0)
     with pytest.raises(ValueError, match="distinct"):
         MultiTargetTracker().update([1, 1], np.zeros((2, 2)))
+
+
+# ---------------------------------------------------------------- predicted targets → planner costs
+
+
+def test_disk_cells_hand_value_and_chart_geometry() -> None:
+    geo = GridGeometry(0.0, 0.0, 10.0, (10, 10))
+    cells, mult = obstacle_multipliers(geo, np.array([[[55.0, 55.0]]]), 10.0, 3.0, dt=1.0, decay_s=np.inf)
+    assert {tuple(c) for c in cells} == {(5, 5), (4, 5), (6, 5), (5, 4), (5, 6)}  # diagonals at 14.1 m
+    np.testing.assert_allclose(mult, 3.0)
+    # A radius below half a cell still marks the cell containing the point.
+    cells, _ = obstacle_multipliers(geo, np.array([[[51.0, 59.0]]]), 1.0, 3.0, dt=1.0)
+    np.testing.assert_array_equal(cells, [[5, 5]])
+    chart = Chart([], area=(100.0, 600.0, -200.0, 300.0), resolution=25.0)
+    g = GridGeometry.of(chart)
+    assert (g.n_min, g.e_min, g.resolution, g.shape) == (100.0, -200.0, 25.0, chart.shape)
+
+
+def test_obstacle_costs_match_brute_force_oracle_and_restore() -> None:
+    rng = np.random.default_rng(5)
+    geo = GridGeometry(-100.0, 50.0, 20.0, (30, 40))
+    base = rng.uniform(1.0, 3.0, geo.shape)
+    base[10:12, 5:30] = np.inf
+    pred = rng.uniform([-100.0, 50.0], [500.0, 850.0], (3, 6, 2))
+    radius, factor, dt, tau = 45.0, 8.0, 10.0, 30.0
+    cells, costs = predicted_obstacle_costs(geo, pred, radius, factor, base, dt, tau)
+    # Oracle: every cell, every sample, by definition.
+    rr, cc = np.meshgrid(np.arange(30), np.arange(40), indexing="ij")
+    centres = np.stack([-100.0 + (rr + 0.5) * 20.0, 50.0 + (cc + 0.5) * 20.0], -1)
+    expected = np.ones(geo.shape)
+    for k in range(6):
+        m = 1.0 + (factor - 1.0) * math.exp(-(k + 1) * dt / tau)
+        for p in pred[:, k]:
+            hit = np.hypot(*(centres - p).transpose(2, 0, 1)) <= radius
+            hit[int((p[0] + 100.0) // 20.0), int((p[1] - 50.0) // 20.0)] = True
+            expected[hit] = np.maximum(expected[hit], m)
+    grid = base.copy()
+    grid[cells[:, 0], cells[:, 1]] = costs
+    np.testing.assert_allclose(grid, base * expected)
+    assert np.all(np.isinf(grid[10:12, 5:30]))
+    # The layer restores stale cells: applying its updates in turn equals the fresh result.
+    layer = ObstacleCostLayer(geo, base, radius, factor, dt, tau)
+    grid = base.copy()
+    for shift in (0.0, 200.0, 400.0):
+        moved = pred + np.array([shift, 0.0])
+        c, v = layer.update(moved)
+        grid[c[:, 0], c[:, 1]] = v
+        fresh_c, fresh_v = predicted_obstacle_costs(geo, moved, radius, factor, base, dt, tau)
+        want = base.copy()
+        want[fresh_c[:, 0], fresh_c[:, 1]] = fresh_v
+        np.testing.assert_array_equal(grid, want)
+    c, v = layer.clear()
+    grid[c[:, 0], c[:, 1]] = v
+    np.testing.assert_array_equal(grid, base)
+
+
+def test_obstacle_cost_validation() -> None:
+    geo = GridGeometry(0.0, 0.0, 10.0, (5, 5))
+    with pytest.raises(ValueError, match="factor"):
+        obstacle_multipliers(geo, np.zeros((1, 1, 2)), 10.0, 1.0, 1.0)
+    with pytest.raises(ValueError, match="predicted_positions"):
+        obstacle_multipliers(geo, np.zeros((1, 2)), 10.0, 2.0, 1.0)
+    with pytest.raises(ValueError, match="base_costs"):
+        predicted_obstacle_costs(geo, np.zeros((1, 1, 2)), 10.0, 2.0, np.zeros((5, 5)), 1.0)
+    with pytest.raises(ValueError, match="radius_m"):
+        ObstacleCostLayer(geo, np.ones((5, 5)), -1.0, 2.0, 1.0)

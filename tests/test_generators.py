@@ -87,9 +87,9 @@ def test_registry_and_errors() -> None:
         generate("nope", np.random.default_rng(0))
     with pytest.raises(ValueError, match=r"imazu: unknown option\(s\) \['cas'\]"):
         generate("imazu", np.random.default_rng(0), cas=3)
-    with pytest.raises(ValueError, match="case: must be an int in 1..22"):
+    with pytest.raises(ValueError, match=r"case: must be an int in 1\.\.22"):
         generate("imazu", np.random.default_rng(0), case=23)
-    with pytest.raises(ValueError, match="rng: must be a numpy.random.Generator"):
+    with pytest.raises(ValueError, match=r"rng: must be a numpy\.random\.Generator"):
         generate("crossing", 0)  # type: ignore[arg-type]
 
 
@@ -121,7 +121,10 @@ def test_static_scenarios_have_a_free_path() -> None:
 def test_water_connected_hand_cases() -> None:
     area = (0.0, 2000.0, 0.0, 2000.0)
     # A wall across the area at north 900–1100 with a gap east 950–1150 (200 m wide).
-    wall = [Polygon([(900, 0), (1100, 0), (1100, 950), (900, 950)]), Polygon([(900, 1150), (1100, 1150), (1100, 2000), (900, 2000)])]
+    wall = [
+        Polygon([(900, 0), (1100, 0), (1100, 950), (900, 950)]),
+        Polygon([(900, 1150), (1100, 1150), (1100, 2000), (900, 2000)]),
+    ]
     a, b = (200.0, 1000.0), (1800.0, 1000.0)
     assert water_connected(wall, area, a, b, clearance=50.0)  # 100 m half-gap: passable
     assert not water_connected(wall, area, a, b, clearance=150.0)  # needs a 300 m gap
@@ -172,9 +175,8 @@ EXPECTED_CROSSING = [
 
 @pytest.mark.parametrize("fourth", ["overtaking", "overtaken"])
 def test_crossing_roles_and_cpas(fourth: str) -> None:
-    expected = EXPECTED_CROSSING[:3] + [
-        Encounter.OVERTAKING_GIVE_WAY if fourth == "overtaking" else Encounter.OVERTAKEN_STAND_ON
-    ]
+    fourth_role = Encounter.OVERTAKING_GIVE_WAY if fourth == "overtaking" else Encounter.OVERTAKEN_STAND_ON
+    expected = [*EXPECTED_CROSSING[:3], fourth_role]
     for seed in range(40):
         spec = generate("crossing", np.random.default_rng(seed), fourth=fourth)
         assert len(spec.targets) == 4
@@ -212,7 +214,7 @@ def test_imazu_all_cases(variant: str) -> None:
                 ts.position, (5000.0 + row["north_nm"] * 1852.0 * scale, 5000.0 + row["east_nm"] * 1852.0 * scale)
             )
             assert ts.speed == pytest.approx(row["speed_kn"] / 12.0 * 5.0)
-        for (d, t), row in zip(_target_cpas(spec), rows):
+        for d, t in _target_cpas(spec):
             # Collision course at the centre after 800 s; the table's 3-decimal nm positions leave < 1 m.
             assert d < 1.0 and t == pytest.approx(800.0, abs=1.0)
         assert _roles(spec) == [int(Encounter[_NAMES[r["derived_encounter_proposed_rules"]]]) for r in rows]

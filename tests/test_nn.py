@@ -40,6 +40,15 @@ VARIANTS = {
 GNN_VARIANTS = ["transformer", "lstm", "gru", "mlp"]
 
 
+@pytest.fixture(autouse=True, scope="module")
+def _one_torch_thread() -> object:
+    """Tiny tensors: intra-op threads only add synchronisation (12x slower on a busy 2-core box)."""
+    previous = th.get_num_threads()
+    th.set_num_threads(1)
+    yield
+    th.set_num_threads(previous)
+
+
 def make_space(k: int = K, n: int = N, r: int = R, f_ego: int = F_EGO) -> spaces.Dict:
     return spaces.Dict(
         {

@@ -68,6 +68,7 @@ class RoleTracker:
         self._r_exit = np.broadcast_to(self.config.clear_factor * r_min_eff, (self.n_targets,)).copy()
         self._roles = np.zeros(self.n_targets, dtype=np.int8)
         self._cleared = np.zeros(self.n_targets, dtype=bool)
+        self._busy = False  # any target latched or cleared
 
     @property
     def roles(self) -> np.ndarray:
@@ -108,6 +109,11 @@ class RoleTracker:
         if codes.shape != roles.shape:
             raise ValueError(f"RoleTracker.update: got {codes.shape[0] if codes.ndim else 1} targets, "
                              f"expected {self.n_targets} (call reset(n_targets))")
+        if not self._busy:
+            # Nothing latched and nothing cleared (most steps of an episode): entry is the only transition.
+            self._roles = codes.copy()
+            self._busy = bool(codes.any())
+            return codes
         beyond = rng > self._r_rearm
         release = (roles != 0) & (((pv >= 0.0) & (rng > self._r_exit)) | beyond)
         cleared = (self._cleared | release) & ~beyond
@@ -115,6 +121,7 @@ class RoleTracker:
         enter = (roles == 0) & ~cleared & (codes != 0)
         self._roles = np.where(enter, codes, roles).astype(np.int8, copy=False)
         self._cleared = cleared
+        self._busy = bool(self._roles.any() or cleared.any())
         return self._roles.copy()
 
 

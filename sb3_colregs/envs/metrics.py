@@ -5,7 +5,7 @@ Definitions (all SI; the evaluation harness converts to km / nm / 10⁻³ rad/m 
 * ``path_length_m``: Σ |p_{t+1} − p_t| of the own ship's ground track.
 * ``mean_abs_curvature_rad_per_m``: Σ |Δθ_t| / path length, with θ_t the direction of the ground-track segment
   t (the discrete form of ∫|κ| ds / ∫ds; segments shorter than 1 cm are skipped).
-* ``min_range_m``: realised minimum true distance to any target (centre to centre).
+* ``min_range_m``: realised minimum true distance to any target (centre to centre); None without targets.
 * ``min_range_per_target_m``, ``min_dcpa_m``: per target, the realised minimum range, and the minimum
   *predicted* DCPA over the samples where the CPA still lies ahead (TCPA ≥ 0; the realised minimum range when it
   never does). ``reference/colregs.md`` asks to keep these two apart.
@@ -84,7 +84,7 @@ def episode_metrics(
         out["min_range_per_target_m"] = realised.tolist()
         out["min_dcpa_m"] = min_dcpa.tolist()
     else:
-        out["min_range_m"] = float("inf")
+        out["min_range_m"] = None  # no target: JSON has no inf
         out["min_range_per_target_m"] = []
         out["min_dcpa_m"] = []
     compliance = score_episode(traj, colregs_config)

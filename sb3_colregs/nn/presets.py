@@ -7,10 +7,12 @@
   16 parallel envs. Table 3 does not give the GAT hidden size or heads: we use 256 and 8 (the
   widths of the rest of the network). Dropout 0 (none is listed; dropout in an RL critic adds
   target noise).
-- ``"cpu"``: sized to train on 2 CPU cores in hours — d_model 64, 2 layers, 4 heads, FFN 128,
-  GAT hidden/out 64 with 4 heads, MLP (128, 128), batch 128. On the 2-core development machine
-  (busy, noisy) it runs ~15× more SAC gradient steps/s than ``"paper"``; see
-  ``benchmarks/bench_extractor.py`` and the README for the measured numbers.
+- ``"cpu"``: sized for 2 CPU cores — d_model 64, 2 layers, 4 heads, FFN 128, GAT hidden/out 64 with
+  4 heads and no edge value term, rule embedding 16, MLP (128, 128), batch 128, 300k steps. The GAT
+  over the B·k = 1280 frame graphs of a batch is ~3/4 of the extractor's time; the edge value term
+  alone costs ~1/3 of it (many tiny batched products) while the rule branch already hands each
+  target's own-ship-relative edge features (DCPA, TCPA, ...) to the fusion layer, so it is dropped
+  here. Measured SAC gradient steps/s are in ``benchmarks/bench_extractor.py``'s output and the README.
 
 Hyperparameters Table 3 does not list (``train_freq``, ``gradient_steps``, ``learning_starts``) are
 left at SB3's defaults and are not part of the presets.
@@ -62,6 +64,7 @@ PRESETS: dict[str, dict[str, Any]] = {
             "gat_hidden": 64,
             "gat_heads": 4,
             "gat_out": 64,
+            "gat_edge_values": False,
             "d_model": 64,
             "n_layers": 2,
             "ffn": 128,
@@ -74,13 +77,13 @@ PRESETS: dict[str, dict[str, Any]] = {
         "sac_kwargs": {
             "learning_rate": 3e-4,
             "gamma": 0.99,
-            "buffer_size": 300_000,
+            "buffer_size": 300_000,  # = n_timesteps: nothing is ever evicted
             "tau": 0.005,
             "ent_coef": "auto_0.2",
             "batch_size": 128,
         },
-        "n_timesteps": 500_000,
-        "n_envs": 2,
+        "n_timesteps": 300_000,
+        "n_envs": 1,
     },
 }
 

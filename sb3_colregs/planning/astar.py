@@ -9,6 +9,7 @@ broken towards larger ``g`` (deeper vertices first), the usual choice that keeps
 from __future__ import annotations
 
 import heapq
+import itertools
 import math
 from collections.abc import Sequence
 
@@ -121,7 +122,7 @@ class AStar:
         flat.reverse()
         cells = [(r - 1, c - 1) for r, c in (divmod(i, width) for i in flat)]
         steps = []
-        for a, b in zip(flat[:-1], flat[1:]):
+        for a, b in itertools.pairwise(flat):
             d = graph.offsets.index(b - a)
             steps.append(graph.factor[d][a] * (cost[a] + cost[b]))
         return cells, math.fsum(steps)

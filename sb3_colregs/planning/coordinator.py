@@ -11,7 +11,7 @@ Two feedback paths from the local level to the global one close the loop:
    evidently cannot hold that part of the route (current set, traffic it is giving way to, a tight
    passage). Planning again through the same corridor would reproduce the problem, so the cells
    within ``inflation_radius`` of the route stretch from where the deviation began to the ship's
-   present along-track position (+ ``inflation_radius``) get their cost multiplied by
+   present along-track position (both ends extended by ``inflation_radius``) get their cost multiplied by
    ``inflation_factor`` (taking the larger factor, never compounding, for the rest of the episode),
    and the route is replanned from the ship's position. As the ship is now off to the side, the new
    route usually starts along the water it is actually in.
@@ -185,6 +185,8 @@ class Coordinator:
         :raises UnreachableGoalError: start or goal on land / outside the chart, or no path.
         """
         start, goal = self._point(start, "start"), self._point(goal, "goal")
+        if np.allclose(start, goal, rtol=0.0, atol=1e-6):
+            raise ValueError(f"start and goal coincide at {start.tolist()}")
         for name, p in (("start", start), ("goal", goal)):
             if not self.chart.in_area(p[None])[0]:
                 raise UnreachableGoalError(f"{name} {p.tolist()} is outside the chart area {self.chart.area}")

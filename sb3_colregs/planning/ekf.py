@@ -37,6 +37,9 @@ MODELS = ("cv", "ct")
 _STATE_DIM = {"cv": 4, "ct": 5}
 # Below this |ω·dt| the closed-form CT terms are replaced by their Taylor series (no 0/0).
 _SMALL_TURN = 1e-3
+# Flat (row-major) indices of the non-zero CT Jacobian entries, in the order ct_transition fills them.
+_CT_JAC_ENTRIES = np.array([0, 2, 3, 4, 6, 7, 8, 9, 12, 13, 14, 17, 18, 19, 24])
+_EYE = {n: np.eye(n) for n in (4, 5)}
 
 
 def _check_positive(name: str, value: float) -> float:
@@ -121,26 +124,27 @@ def ct_transition(x: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
     s, c = np.sin(a), np.cos(a)
     a2 = a * a
     # A = sin(a)/ω, B = (1 - cos a)/ω and their ω-derivatives, written as dt·g(a), dt²·g'(a).
-    sinc = np.where(small, 1.0 - a2 / 6.0 + a2 * a2 / 120.0, s / a_safe)
-    cosc = np.where(small, a / 2.0 - a * a2 / 24.0, (1.0 - c) / a_safe)
-    dsinc = np.where(small, -a / 3.0 + a * a2 / 30.0, (a * c - s) / a_safe**2)
-    dcosc = np.where(small, 0.5 - a2 / 8.0 + a2 * a2 / 144.0, (a * s - (1.0 - c)) / a_safe**2)
-    amp, bmp = dt * sinc, dt * cosc
-    da, db = dt * dt * dsinc, dt * dt * dcosc
-
+    amp = dt * np.where(small, 1.0 - a2 / 6.0 + a2 * a2 / 120.0, s / a_safe)
+    bmp = dt * np.where(small, a / 2.0 - a * a2 / 24.0, (1.0 - c) / a_safe)
+    da = dt * dt * np.where(small, -a / 3.0 + a * a2 / 30.0, (a * c - s) / a_safe**2)
+    db = dt * dt * np.where(small, 0.5 - a2 / 8.0 + a2 * a2 / 144.0, (a * s - (1.0 - c)) / a_safe**2)
+    one = np.ones_like(a)
+    f = np.zeros((x.shape[0], 25))
+    # Row-major entries of F; the motion is linear in (n, e, v_n, v_e) for a given ω.
+    f[:, _CT_JAC_ENTRIES] = np.stack(
+        [
+            one, amp, -bmp, da * vn - db * ve,
+            one, bmp, amp, db * vn + da * ve,
+            c, -s, dt * (-s * vn - c * ve),
+            s, c, dt * (c * vn - s * ve),
+            one,
+        ],
+        axis=1,
+    )
+    f = f.reshape(-1, 5, 5)
     x_next = np.empty_like(x)
-    x_next[:, 0] = x[:, 0] + amp * vn - bmp * ve
-    x_next[:, 1] = x[:, 1] + bmp * vn + amp * ve
-    x_next[:, 2] = c * vn - s * ve
-    x_next[:, 3] = s * vn + c * ve
+    x_next[:, :4] = (f[:, :4, :4] @ x[:, :4, None])[:, :, 0]
     x_next[:, 4] = w
-
-    f = np.zeros((x.shape[0], 5, 5))
-    f[:, 0, 0] = f[:, 1, 1] = f[:, 4, 4] = 1.0
-    f[:, 0, 2], f[:, 0, 3], f[:, 0, 4] = amp, -bmp, da * vn - db * ve
-    f[:, 1, 2], f[:, 1, 3], f[:, 1, 4] = bmp, amp, db * vn + da * ve
-    f[:, 2, 2], f[:, 2, 3], f[:, 2, 4] = c, -s, dt * (-s * vn - c * ve)
-    f[:, 3, 2], f[:, 3, 3], f[:, 3, 4] = s, c, dt * (c * vn - s * ve)
     return x_next, f
 
 
@@ -183,16 +187,15 @@ def batch_update(
     y = z - x[:, :2]
     s = p[:, :2, :2] + r
     det = s[:, 0, 0] * s[:, 1, 1] - s[:, 0, 1] * s[:, 1, 0]
-    s_inv = np.empty_like(s)
-    s_inv[:, 0, 0], s_inv[:, 1, 1] = s[:, 1, 1] / det, s[:, 0, 0] / det
-    s_inv[:, 0, 1], s_inv[:, 1, 0] = -s[:, 0, 1] / det, -s[:, 1, 0] / det
+    s_inv = np.stack([s[:, 1, 1], -s[:, 0, 1], -s[:, 1, 0], s[:, 0, 0]], axis=1).reshape(-1, 2, 2)
+    s_inv /= det[:, None, None]
     k = p[:, :, :2] @ s_inv  # (M, n, 2)
-    x_new = x + np.einsum("mij,mj->mi", k, y)
-    i_kh = np.broadcast_to(np.eye(n), p.shape).copy()
-    i_kh[:, :, :2] -= k
-    p_new = i_kh @ p @ np.swapaxes(i_kh, -1, -2) + k @ r @ np.swapaxes(k, -1, -2)
-    p_new = 0.5 * (p_new + np.swapaxes(p_new, -1, -2))
-    nis = np.einsum("mi,mij,mj->m", y, s_inv, y)
+    x_new = x + (k @ y[:, :, None])[:, :, 0]
+    i_kh = np.concatenate([_EYE[n][:, :2] - k, np.broadcast_to(_EYE[n][:, 2:], (x.shape[0], n, n - 2))], axis=2)
+    p_new = i_kh @ p @ i_kh.transpose(0, 2, 1) + k @ r @ k.transpose(0, 2, 1)
+    p_new = 0.5 * (p_new + p_new.transpose(0, 2, 1))
+    sy = (s_inv @ y[:, :, None])[:, :, 0]
+    nis = np.sum(y * sy, axis=1)
     return x_new, p_new, nis
 
 
@@ -406,6 +409,8 @@ class MultiTargetTracker:
         self._x = np.zeros((0, n))
         self._p = np.zeros((0, n, n))
         self._coast = np.zeros(0)
+        self._q_cache: dict[float, np.ndarray] = {}
+        self._r_default = np.eye(2) * self.meas_std**2
 
     def __len__(self) -> int:
         return len(self._ids)
@@ -444,7 +449,9 @@ class MultiTargetTracker:
         dt = _check_positive("dt", dt)
         if not self._ids:
             return
-        q = cwna_noise(self.model, dt, self.accel_std, self.turn_rate_std)
+        q = self._q_cache.get(dt)
+        if q is None:
+            q = self._q_cache[dt] = cwna_noise(self.model, dt, self.accel_std, self.turn_rate_std)
         self._x, self._p = batch_predict(self.model, self._x, self._p, dt, q)
         self._coast += dt
         keep = self._coast <= self.max_coast_s
@@ -473,7 +480,7 @@ class MultiTargetTracker:
         if z.shape[0] != m or len(set(ids)) != m or not np.all(np.isfinite(z)):
             raise ValueError(f"ids must be distinct and z must be finite ({m}, 2), got z {z.shape}")
         if r is None:
-            r = np.broadcast_to(np.eye(2) * self.meas_std**2, (m, 2, 2))
+            r = np.broadcast_to(self._r_default, (m, 2, 2))
         else:
             r = np.asarray(r, dtype=np.float64)
             if r.shape != (m, 2, 2) or not np.all(np.isfinite(r)):
@@ -482,6 +489,10 @@ class MultiTargetTracker:
             velocity = np.asarray(velocity, dtype=np.float64)
             if velocity.shape != (m, 2) or not np.all(np.isfinite(velocity)):
                 raise ValueError(f"velocity must be finite ({m}, 2), got {velocity.shape}")
+        if ids == self._ids:  # the usual case: a fix for every track, in track order
+            self._x, self._p, nis = batch_update(self._x, self._p, z, r)
+            self._coast[:] = 0.0
+            return nis
         nis = np.zeros(m)
         rows = {tid: k for k, tid in enumerate(self._ids)}
         old = np.array([k for k, tid in enumerate(ids) if tid in rows], dtype=np.intp)

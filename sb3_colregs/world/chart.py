@@ -15,10 +15,13 @@ Distance field (:attr:`Chart.distance`, distance from each cell centre to land, 
 * within ``EXACT_BAND_CELLS`` cells of a coast cell it is exact (``shapely.distance``);
 * up to ``KD_BAND_CELLS`` cells it is the distance to the nearest of the coastline samples (spacing
   ``s = res/4``), which overestimates the true distance ``d`` by at most ``sqrt(d² + s²/4) − d``
-  (≤ 0.07 m at 25 m resolution, since ``d > 75 m`` there);
-* beyond, it is the distance to the nearest coastline point of the nearest coast cell (Euclidean distance
-  transform with feature indices): ``d ≤ value ≤ d + res·√2`` (triangle inequality), in practice within a
-  metre because the nearest coast cell is, far away, next to the true nearest point.
+  (≤ 0.1 m at 25 m resolution, since ``d > 57 m`` there);
+* beyond, it is the best of the nearest coastline samples of the four nodes of a ``FAR_STRIDE`` times
+  coarser grid that bracket the cell: never below ``d``, above it by at most ``√2·FAR_STRIDE·res + s/2``
+  in the worst case (triangle inequality), and in practice by well under 2 m (for convex land the
+  supporting half-plane gives ``≤ G²/(2(d − 2G)) + s/2`` with ``G`` the node distance).
+
+All field values are distances to actual coastline points, so they never underestimate.
 """
 
 from __future__ import annotations
@@ -162,7 +165,8 @@ class Chart:
         half_diag = res / math.sqrt(2.0)
         if self._has_land:
             err = np.where(self._edt <= EXACT_BAND_CELLS * res, 0.0, self._spacing / 2.0)
-            err = np.where(self._edt > KD_BAND_CELLS * res, res * math.sqrt(2.0), err)
+            far_err = math.sqrt(2.0) * FAR_STRIDE * res + self._spacing / 2.0
+            err = np.where(self._edt > KD_BAND_CELLS * res, far_err, err)
             lb = np.where(cls == WATER, dist - err - half_diag, 0.0)
             self._cell_lb = np.maximum(lb, 0.0)
         else:
@@ -192,8 +196,7 @@ class Chart:
         nearest[r, c] = samples[k]
         r, c = np.nonzero(kd)
         dist[r, c] = np.hypot(*(np.stack(self._centres(r, c), -1) - nearest[r, c]).T)
-        r, c = np.nonzero(far)
-        if r.size:
+        if far.any():
             # Far from land the nearest coastline point varies slowly: query it on the nodes of a grid
             # FAR_STRIDE times coarser and give each far cell the best of its four bracketing nodes.
             f = FAR_STRIDE
@@ -201,16 +204,14 @@ class Chart:
             nr, nc = np.meshgrid(gr, gc, indexing="ij")
             _, k = tree.query(np.stack(self._centres(nr.ravel(), nc.ravel()), -1))
             node_near = samples[k].reshape(len(gr), len(gc), 2)
-            centres = np.stack(self._centres(r, c), -1)
-            best = np.full(r.size, np.inf)
-            for dr in (0, 1):
-                for dc in (0, 1):
-                    cand = node_near[r // f + dr, c // f + dc]
-                    dc_ = np.hypot(*(centres - cand).T)
-                    better = dc_ < best
-                    best[better] = dc_[better]
-                    nearest[r[better], c[better]] = cand[better]
-            dist[r, c] = best
+            # up[i, j] = node (i // f, j // f); shifting by f rows/columns gives the other bracketing nodes.
+            up = np.repeat(np.repeat(node_near, f, axis=0), f, axis=1)
+            cand = np.stack([up[a : a + rows, b : b + cols] for a in (0, f) for b in (0, f)])  # (4, rows, cols, 2)
+            cn, ce = self._centres(np.arange(rows)[:, None], np.arange(cols)[None, :])
+            d4 = np.hypot(cand[..., 0] - cn, cand[..., 1] - ce)
+            best = d4.argmin(axis=0)[None, ..., None]
+            nearest[far] = np.take_along_axis(cand, best, axis=0)[0][far]
+            dist[far] = np.take_along_axis(d4, best[..., 0], axis=0)[0][far]
 
     def _build_edges(self) -> None:
         starts, ends = [], []
@@ -318,11 +319,13 @@ class Chart:
     def distance_to_land(self, points: Any) -> np.ndarray:
         """Distance (m) from each point to land, 0 on land, ``inf`` on a chart without islands.
 
-        Exact (``shapely.distance``) for points within ``EXACT_BAND_CELLS`` cells of a coast cell and outside
-        the grid. Elsewhere it is the distance to the coastline point nearest to the centre of the point's
-        cell: never below the true distance, and above it by at most ``2·|p − centre| + s/2`` up to
-        ``KD_BAND_CELLS`` cells and ``2·|p − centre| + res·√2`` beyond (triangle inequality); for smooth
-        coasts the excess is about ``t²/(2d)`` with ``t = |p − centre|`` (≤ 2 m at 25 m resolution).
+        Exact (``shapely.distance``) for points within ``EXACT_BAND_CELLS`` cells of a coast cell (75 m at
+        25 m resolution) and outside the grid. Elsewhere it is the distance to the coastline point stored
+        for the point's cell (see the module docstring): never below the true distance ``d``; above it by
+        at most ``2·|p − centre|`` plus the field's own bound (triangle inequality), and for smooth coasts
+        by about ``τ²/(2d)`` with ``τ = |p − centre| ≤ res/√2`` (≤ 2 m at 25 m resolution). Measured on
+        random islands: median 0, 99th percentile ≈ 0.5 m; the largest excess (≈ res/√2) occurs on the
+        water's medial axis, where two coasts are equally near.
 
         :param points: (m, 2) positions (north, east) in m.
         :return: (m,) float64 distances.

@@ -124,10 +124,12 @@ class CurrentField:
         if self.vortices:
             dn = pts[:, 0:1] - self._cn  # (m, V)
             de = pts[:, 1:2] - self._ce
-            r2 = dn * dn + de * de
-            # v_θ/r = Γ/(2π)·(1 − e^{−r²/r_c²})/r², whose limit at r → 0 is Γ/(2π r_c²).
-            small = r2 < 1e-12
-            g = self._k * np.where(small, self._inv_rc2, -np.expm1(-r2 * self._inv_rc2) / np.where(small, 1.0, r2))
+            # v_θ/r = Γ/(2π)·(1 − e^{−r²/r_c²})/r², whose limit at r → 0 is Γ/(2π r_c²): expm1 keeps full
+            # precision for tiny r², and flooring r² at 1e-200 gives exactly that limit at the centre.
+            r2 = np.maximum(dn * dn + de * de, 1e-200)
+            g = -np.expm1(-r2 * self._inv_rc2)
+            g *= self._k
+            g /= r2
             out[:, 0] -= (g * de).sum(axis=1)
             out[:, 1] += (g * dn).sum(axis=1)
         return out

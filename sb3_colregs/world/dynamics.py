@@ -26,11 +26,13 @@ Discretisation of one step of length h (commands and current held over the step)
    while it moves at rate s the local error in a mode is ≈ A s h³ / (12 T²) (2e-6 rad/s for the
    Mariner's T2 mode at full rate, h = 1 s). First-order models (T2 = T3 = 0) are run as the exact
    pole–zero cancellation T2 = T3 = T1/2, whose second mode is never excited.
-3. *Turn-rate cap.* If the unconstrained r(h) exceeds r_max, r is set to ±r_max and the yaw state
-   to the steady turn at r_max (so a reversed rudder leaves the cap at once); the part of the heading
-   increment above the cap is removed assuming r linear in time within that step (exact when the
-   whole step is on the cap, error O(r'' h³) in the step where the cap is reached). An excursion
-   above the cap that returns below it within one step is not clipped.
+3. *Turn-rate cap.* While on the cap, r = ±r_max and the yaw state is the steady turn at r_max
+   (the hydrodynamic saturation that the cap stands for); the vessel leaves the cap at the instant
+   the rudder profile passes back through r_max/K (found exactly from the servo solution), and from
+   there the linear response runs over the rest of the step with the mean rudder of that part.
+   Reaching the cap: when the unconstrained r(h) exceeds it, the part of the heading increment above
+   the cap is removed assuming r linear in time within that step (error O(r'' h³) in that step only).
+   An excursion above the cap that returns below it within one step is not clipped.
 4. *Speed scaling.* K ∝ U, T_i ∝ 1/U and r_max ∝ U are evaluated at the step's mean speed (K and
    T_i at no less than 10 % of U_ref, :data:`SPEED_SCALING_FLOOR`), frozen over the step, with the
    state (r, y) held across parameter changes.
@@ -58,6 +60,35 @@ _HALF_PI = 0.5 * math.pi
 _SMALL = 64  # below this many elements, Python reductions over tolist() beat numpy's
 
 
+def _yaw_coefficients(p1: np.ndarray, p2: np.ndarray, h: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Zero-order-hold coefficients of the homogeneous yaw response over a step h.
+
+    With d = r − K u and g = −r' (u constant), ``[d(h), g(h), ∫d dt] = C1 d(0) + C2 g(0)``.
+
+    :param p1: (k,) slow pole 1/T1.
+    :param p2: (k,) fast pole 1/T2 (p2 >= p1).
+    :param h: step length(s).
+    :return: C1, C2 of shape (3, k).
+    """
+    a1 = np.exp(-h * p1)
+    a2 = np.exp(-h * p2)
+    z = (p2 - p1) * h  # >= 0 since T1 >= T2
+    small = z < 1.0
+    zs = np.where(small, z, 1.0) + 1e-300  # never 0: expm1(1e-300)/1e-300 == 1 exactly
+    d_small = -h * a2 * (np.expm1(zs) / zs)
+    d_large = -h * (a1 - a2) / np.where(small, 1.0, z)
+    dd = np.where(small, d_small, d_large)  # (e^{-p1 h} - e^{-p2 h}) / (p1 - p2), exact at p1 = p2
+    alpha = a2 - p2 * dd
+    beta = a1 + p2 * dd
+    gamma = -p1 * p2 * dd
+    t_sum = 1.0 / p1 + 1.0 / p2
+    t_prod = 1.0 / (p1 * p2)
+    # ∫d = T1 T2 (g(h) − g(0)) + (T1 + T2)(d(0) − d(h)), from T1 T2 d'' + (T1 + T2) d' + d = 0
+    c1 = np.stack([alpha, gamma, -dd + t_sum * (1.0 - alpha)])
+    c2 = np.stack([dd, beta, t_prod * (beta - 1.0) - t_sum * dd])
+    return c1, c2
+
+
 def _fast_sum(a: np.ndarray) -> float:
     """Sum of a small array (NaN and inf propagate)."""
     return sum(a.ravel().tolist()) if a.size <= _SMALL else float(a.sum())
@@ -68,8 +99,8 @@ def _fast_max(a: np.ndarray) -> float:
     return max(a.tolist()) if a.size <= _SMALL else float(a.max())
 
 # Rows of the state matrix (one column per vessel).
-_N, _E, _PSI, _R, _Y, _DELTA, _U, _VN, _VE, _SOG, _COG, _KEY = range(12)
-_N_ROWS = 12
+_N, _E, _PSI, _R, _Y, _DELTA, _U, _VN, _VE, _SOG, _COG, _KEY, _ON = range(13)
+_N_ROWS = 13
 
 
 class VesselBatch:
@@ -134,6 +165,8 @@ class VesselBatch:
             raise ValueError("yaw_rate must satisfy |yaw_rate| <= r_max (scaled by U/U_ref when speed_scaling)")
         x[_R] = r0
         x[_Y] = r0 * self._y_cap_factor
+        x[_ON] = np.where((self._cap > 0.0) & (np.abs(r0) >= self._cap), np.sign(r0), 0.0)
+        self._any_on = bool(x[_ON].any())
         x[_VN] = x[_U] * np.cos(x[_PSI])
         x[_VE] = x[_U] * np.sin(x[_PSI])
         x[_SOG] = x[_U]
@@ -181,15 +214,15 @@ class VesselBatch:
         self._cmd = np.empty((4, n))  # rows: rudder, speed commands; current north, east
         self._cmd2 = self._cmd[:2]
         self._cur = self._cmd[2:]
-        self._ang = np.empty((5, n))  # rows: ψm + π/2, ψm, ψ1 + π/2, ψ1, Δψ/2
-        self._ang_even = self._ang[0:4:2]
-        self._ang_odd = self._ang[1:4:2]
-        self._sin = np.empty((5, n))  # rows: cos ψm, sin ψm, cos ψ1, sin ψ1, sin(Δψ/2)
-        self._tmp = np.empty(n)
+        self._ang = np.empty((3, n))  # rows: ψm = ψ0 + Δψ/2, ψ1 (unwrapped), Δψ/2
+        self._zeros2 = np.zeros((2, n))
+        self._zeros = self._zeros2[0]
+        self._pi = np.full(n, math.pi)
+        self._two_pi = np.full(n, _TWO_PI)
         self._views = {
             "north": x[_N], "east": x[_E], "heading": x[_PSI], "yaw_rate": x[_R], "y": x[_Y],
             "rudder": x[_DELTA], "speed": x[_U], "vel_north": x[_VN], "vel_east": x[_VE], "sog": x[_SOG],
-            "cog": x[_COG], "act": x[_DELTA:_U + 1], "pos": x[_N:_E + 1], "vel": x[_VN:_VE + 1],
+            "cog": x[_COG], "act": x[_DELTA:_U + 1],
         }
 
     @classmethod
@@ -200,6 +233,7 @@ class VesselBatch:
         obj._h = -1.0
         obj._alloc()
         obj._refresh_yaw(x[_KEY].copy(), 1.0)
+        obj._any_on = bool(x[_ON].any())
         return obj
 
     def _ratio_of(self, speed: np.ndarray) -> np.ndarray:
@@ -218,26 +252,18 @@ class VesselBatch:
         self._b = self._b_ref * q * q
         self._cap = self._r_max * ratio
         self._y_cap_factor = p1 * (self._t3p2 - 1.0)
-        a1 = np.exp(-h * p1)
-        a2 = np.exp(-h * p2)
-        z = (p2 - p1) * h  # >= 0 since T1 >= T2
-        small = z < 1.0
-        zs = np.where(small, z, 1.0) + 1e-300  # never 0: expm1(1e-300)/1e-300 == 1 exactly
-        d_small = -h * a2 * (np.expm1(zs) / zs)
-        d_large = -h * (a1 - a2) / np.where(small, 1.0, z)
-        dd = np.where(small, d_small, d_large)  # (e^{-p1 h} - e^{-p2 h}) / (p1 - p2)
-        alpha = a2 - p2 * dd
-        beta = a1 + p2 * dd
-        gamma = -p1 * p2 * dd
-        t_sum = 1.0 / p1 + 1.0 / p2
-        t_prod = 1.0 / (p1 * p2)
-        self._C1 = np.stack([alpha, gamma, -dd + t_sum * (1.0 - alpha)])  # coefficients of d0
-        self._C2 = np.stack([dd, beta, t_prod * (beta - 1.0) - t_sum * dd])  # coefficients of g0
+        self._p2 = p2
+        self._C1, self._C2 = _yaw_coefficients(p1, p2, h)
         self._x[_KEY] = ratio
         self._h = h
         # ratio = (∫U dt)·w + c: U/U_ref at the mean speed for scaled vessels, 1 for the others
         self._ratio_w = np.where(self._scaled, self._inv_u_ref / h, 0.0)
         self._ratio_c = np.where(self._scaled, 0.0, 1.0)
+        # step-length constants as arrays: array-array ufuncs are cheaper than array-scalar ones
+        self._h2 = np.full((2, self.n), h)
+        self._h1 = self._h2[0]
+        self._inv_h = np.full(self.n, 1.0 / h)
+        self._tau2 = 2.0 * self._tau
 
     # ------------------------------------------------------------------ state views
     @property
@@ -312,13 +338,14 @@ class VesselBatch:
     def set_state(self, state: np.ndarray) -> None:
         """Restore a state from :meth:`get_state` of a batch with the same parameters (exact).
 
-        :param state: flat array of length 12 n.
+        :param state: flat array of length 13 n.
         """
         state = np.asarray(state, dtype=np.float64)
         if state.shape != (_N_ROWS * self.n,):
             raise ValueError(f"state must have shape ({_N_ROWS * self.n},), got {state.shape}")
         self._x[...] = state.reshape(_N_ROWS, self.n)
         self._refresh_yaw(self._x[_KEY].copy(), 1.0)
+        self._any_on = bool(self._x[_ON].any())
 
     def repeat(self, index: int, m: int) -> VesselBatch:
         """m independent clones of vessel ``index`` (e.g. for rollouts of m candidate commands).
@@ -380,6 +407,7 @@ class VesselBatch:
         c2 = self._cmd2
         np.maximum(c2, self._lo, out=c2)
         np.minimum(c2, self._hi, out=c2)
+        h2 = self._h2
 
         # 1. actuators (rows: rudder, speed), exact rate-limited first-order lag
         act = v["act"]
@@ -389,27 +417,27 @@ class VesselBatch:
         lim = self._lim_dif * sgn
         lim += self._lim_avg  # the limit in the direction of motion
         ts = ae / lim
-        ts -= self._tau  # time on the rate limit
-        np.maximum(ts, 0.0, out=ts)
-        np.minimum(ts, h, out=ts)
+        ts -= self._tau  # time on the rate limit, clipped to [0, h] below
+        np.maximum(ts, self._zeros2, out=ts)
+        np.minimum(ts, h2, out=ts)
         emid = lim * ts
-        np.subtract(ae, emid, out=emid)
-        ex = ts - h
+        np.subtract(ae, emid, out=emid)  # |e| when the rate limit ends
+        ex = ts - h2
         ex *= self._inv_tau
         eend = np.exp(ex, out=ex)
-        eend *= emid
+        eend *= emid  # |e| at the end of the step
         integ = ae + emid
         integ *= ts
-        integ *= 0.5
         emid -= eend
-        emid *= self._tau
-        integ += emid  # ∫|e| dt
+        emid *= self._tau2
+        integ += emid  # 2 ∫|e| dt
         integ *= sgn
-        area = c2 * h
+        area = c2 * h2
+        integ *= 0.5
         area -= integ  # ∫y dt
         eend *= sgn
         np.subtract(c2, eend, out=act)
-        u = area[0] * (1.0 / h)  # mean rudder over the step
+        u = area[0] * self._inv_h  # mean rudder over the step
         dist = area[1]  # distance run through the water
 
         # 2. yaw
@@ -429,60 +457,132 @@ class VesselBatch:
         g0 = self._C2 * g0
         out += g0  # rows: d(h), g(h), ∫d dt
         r1 = out[0] + ku
-        dpsi = ku * h
+        ang = self._ang
+        dpsi = np.multiply(ku, self._h1, out=ang[1])
         dpsi += out[2]
-        cap = self._cap
         over = np.abs(r1)
-        over -= cap
+        over -= self._cap
         y1 = out[1] + bu
-        if _fast_max(over) > 0.0:
-            sat = over > 0.0
-            dpsi, r1 = self._apply_cap(sat, r, r1, dpsi, cap, h)
-            y1 -= self._p1 * r1
-            np.copyto(y1, r1 * self._y_cap_factor, where=sat)
-        else:
-            y1 -= self._p1 * r1
+        y1 -= self._p1 * r1
+        if self._any_on or _fast_max(over) > 0.0:
+            r1, dpsi[...], y1 = self._constrain(r, r1, dpsi, y1, over, u, area[0], e0[0], ae[0], sgn[0], lim[0],
+                                                ts[0], h)
         v["y"][...] = y1
         r[...] = r1
 
-        # 3. heading and position (exact arc); one sine gives cos ψm, sin ψm, cos ψ1, sin ψ1, sin(Δψ/2)
-        ang = self._ang
-        half = np.multiply(dpsi, 0.5, out=ang[4])
+        # 3. heading and position (exact arc)
         psi = v["heading"]
-        np.add(psi, half, out=ang[1])
-        psi1 = np.add(psi, dpsi, out=ang[3])
-        psi1 += math.pi
-        np.mod(psi1, _TWO_PI, out=psi1)
-        psi1 -= math.pi
-        np.add(self._ang_odd, _HALF_PI, out=self._ang_even)
+        half = np.multiply(dpsi, 0.5, out=ang[2])
+        np.add(psi, half, out=ang[0])
+        dpsi += psi  # ψ1, unwrapped (ang[1])
+        cs = np.cos(ang[:2])  # cos ψm, cos ψ1
         half += np.copysign(1e-300, half)  # never 0, so sin(x)/x is finite (== 1 at 0)
-        sn = np.sin(ang, out=self._sin)
-        chord = sn[4] / half
+        sn = np.sin(ang)  # sin ψm, sin ψ1, sin(Δψ/2)
+        chord = sn[2] / half
         chord *= dist
-        psi[...] = psi1
-        pos = v["pos"]
-        vel = v["vel"]
-        pos += chord * sn[0:2]
-        np.multiply(v["speed"], sn[2:4], out=vel)
+        psi1 = dpsi + self._pi
+        np.mod(psi1, self._two_pi, out=psi1)
+        np.subtract(psi1, self._pi, out=psi)
+        north = v["north"]
+        east = v["east"]
+        north += chord * cs[0]
+        east += chord * sn[0]
+        vn = np.multiply(v["speed"], cs[1], out=v["vel_north"])
+        ve = np.multiply(v["speed"], sn[1], out=v["vel_east"])
         if current is not None:
             cur = self._cur
-            pos += cur * h
-            vel += cur
-        vn = v["vel_north"]
-        ve = v["vel_east"]
+            north += cur[0] * self._h1
+            east += cur[1] * self._h1
+            vn += cur[0]
+            ve += cur[1]
         np.hypot(vn, ve, out=v["sog"])
         # -atan2(0 - ve, vn) is atan2(ve, vn) except that the result lies in [-π, π)
-        cog = np.arctan2(np.subtract(0.0, ve, out=self._tmp), vn, out=v["cog"])
+        cog = np.arctan2(self._zeros - ve, vn, out=v["cog"])
         np.negative(cog, out=cog)
 
-    def _apply_cap(
-        self, sat: np.ndarray, r0: np.ndarray, r1: np.ndarray, dpsi: np.ndarray, cap: np.ndarray, h: float
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Clip the turn rate at the cap (see the module docstring, item 3)."""
-        s = np.sign(r1)
-        rb = s * r1
-        ra = np.minimum(s * r0, cap)
-        excess = 0.5 * (rb - cap) ** 2 / np.maximum(rb - ra, 1e-300) * h
-        dpsi_cap = s * np.minimum(s * dpsi - excess, cap * h)
-        r_cap = s * cap
-        return np.where(sat, dpsi_cap, dpsi), np.where(sat, r_cap, r1)
+    def _constrain(
+        self,
+        r0: np.ndarray,
+        r1: np.ndarray,
+        dpsi: np.ndarray,
+        y1: np.ndarray,
+        over: np.ndarray,
+        u: np.ndarray,
+        rudder_area: np.ndarray,
+        e0: np.ndarray,
+        ae: np.ndarray,
+        sgn: np.ndarray,
+        lim: np.ndarray,
+        ts: np.ndarray,
+        h: float,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Apply the turn-rate cap (module docstring, item 3) to the unconstrained step results.
+
+        :return: r(h), Δψ and y(h) with the cap applied; updates the on-cap flags.
+        """
+        x = self._x
+        on = x[_ON]
+        cap = self._cap
+        K = self._K
+        r1 = r1.copy()
+        dpsi = dpsi.copy()
+        y1 = y1.copy()
+        stay = np.zeros(self.n, dtype=bool)
+        if self._any_on:
+            c = self._cmd[0]
+            dstar = cap / K  # rudder angle whose steady turn rate is the cap
+            start_on = (on != 0.0) & (on * (c - e0) > dstar)
+            if start_on.any():
+                # first time the rudder profile δ(τ) = c − sgn |e|(τ) passes back through on·dstar
+                estar = np.abs(c - on * dstar)
+                crosses = start_on & (on * c < dstar)
+                tau = self._tau[0]
+                emid = ae - lim * ts
+                in_ramp = estar >= emid
+                t_ramp = (ae - estar) / lim
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    t_exp = ts + tau * np.log(emid / estar)
+                tl = np.where(crosses, np.where(in_ramp, t_ramp, t_exp), np.inf)
+                stay = start_on & (tl >= h)
+                leave = start_on & ~stay
+                r_cap = on * cap
+                if leave.any():
+                    # on the cap over [0, tl], then the linear response from the steady turn
+                    i = np.flatnonzero(leave)
+                    t_l = tl[i]
+                    length = h - t_l
+                    int_e = np.where(in_ramp[i], ae[i] * t_l - 0.5 * lim[i] * t_l * t_l,
+                                     0.5 * ts[i] * (ae[i] + emid[i]) + tau[i] * (emid[i] - estar[i]))
+                    u_rest = (rudder_area[i] - (c[i] * t_l - sgn[i] * int_e)) / length
+                    c1, c2 = _yaw_coefficients(self._p1[i], self._p2[i], length)
+                    ku = K[i] * u_rest
+                    bu = self._b[i] * u_rest
+                    rc = r_cap[i]
+                    d0 = rc - ku
+                    g0 = rc * (self._y_cap_factor[i] + self._p1[i]) - bu
+                    res = c1 * d0 + c2 * g0
+                    r1[i] = res[0] + ku
+                    dpsi[i] = rc * t_l + ku * length + res[2]
+                    y1[i] = res[1] + bu - self._p1[i] * r1[i]
+                    over[i] = np.abs(r1[i]) - cap[i]
+                r1[stay] = r_cap[stay]
+                dpsi[stay] = r_cap[stay] * h
+                y1[stay] = r_cap[stay] * self._y_cap_factor[stay]
+                over[stay] = 0.0
+        sat = over > 0.0
+        if sat.any():
+            # reaching the cap within the step: remove the part above it, r taken linear in time
+            s = np.sign(r1)
+            rb = s * r1
+            ra = np.minimum(s * r0, cap)
+            excess = 0.5 * (rb - cap) ** 2 / np.maximum(rb - ra, 1e-300) * h
+            dpsi_cap = s * np.minimum(s * dpsi - excess, cap * h)
+            r_cap = s * cap
+            dpsi = np.where(sat, dpsi_cap, dpsi)
+            r1 = np.where(sat, r_cap, r1)
+            y1 = np.where(sat, r_cap * self._y_cap_factor, y1)
+            on[...] = np.where(stay, on, np.where(sat, s, 0.0))
+        else:
+            on[...] = np.where(stay, on, 0.0)
+        self._any_on = bool(on.any())
+        return r1, dpsi, y1

@@ -1,0 +1,432 @@
+"""The ColregsNav Gymnasium environments (Chen et al. 2025, Sec. 3.1, 3.3.1, 3.4.1, 3.5)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from sb3_colregs.colregs import Encounter
+from sb3_colregs.envs.generators import GENERATORS, generate
+from sb3_colregs.envs.metrics import episode_metrics
+from sb3_colregs.envs.observation import ObservationBuilder
+from sb3_colregs.envs.reward import RewardConfig, compliance_term, efficiency_term, safety_term, total_reward
+from sb3_colregs.envs.scenarios import ScenarioSpec
+from sb3_colregs.planning.coordinator import Coordinator, CoordinatorConfig, UnreachableGoalError
+from sb3_colregs.planning.ekf import MultiTargetTracker
+from sb3_colregs.units import wrap_to_pi
+from sb3_colregs.world.world import World, WorldConfig
+
+_FILE_SUFFIXES = (".yaml", ".yml", ".json")
+
+
+@dataclass(frozen=True)
+class NavConfig:
+    """Options of :class:`ColregsNavEnv` (SI units).
+
+    :param dt: decision period in s (the world integrates exactly inside it).
+    :param window: k, frames per observation (paper: 10).
+    :param max_vessels: N_max, own ship included; the nearest N_max − 1 targets in sensor range are observed.
+    :param n_lookahead: look-ahead waypoints of the global route in the ``ego`` vector.
+    :param n_sectors: land-range sectors around the bow.
+    :param land_range: maximum land range in m.
+    :param sensor_range: radar range in m (paper: 5 km).
+    :param goal_radius: the goal counts as reached inside this distance, m.
+    :param time_limit_factor: time limit = factor × route length / cruise speed + margin (when the scenario
+        gives none).
+    :param time_limit_margin: s added to the time limit.
+    :param risk_replan_time: s that some target's DCPA must stay below ``reward.d_safe`` (closing, inside the
+        COLREGs range) before the env asks the coordinator for a replan around the EKF-predicted target tracks.
+    :param radar_period: s between radar fixes fed to the EKF target tracker.
+    :param radar_std: σ of the radar position fixes in m (NTNU colav-simulator radar: 8 m, ``vessels.md``).
+    :param prediction_horizon: s of EKF prediction turned into planner costs.
+    :param current_aware_planning: plan in travel time through the current (when the scenario has one).
+    :param coordinator: settings of the global–local coordinator.
+    :param reward: reward constants.
+    :param world: world options (COLREGs thresholds, collision margins).
+    """
+
+    dt: float = 1.0
+    window: int = 10
+    max_vessels: int = 8
+    n_lookahead: int = 3
+    n_sectors: int = 12
+    land_range: float = 2000.0
+    sensor_range: float = 5000.0
+    goal_radius: float = 50.0
+    time_limit_factor: float = 2.0
+    time_limit_margin: float = 300.0
+    risk_replan_time: float = 30.0
+    radar_period: float = 2.0
+    radar_std: float = 8.0
+    prediction_horizon: float = 120.0
+    current_aware_planning: bool = True
+    coordinator: CoordinatorConfig = field(default_factory=lambda: CoordinatorConfig(n_lookahead=3))
+    reward: RewardConfig = field(default_factory=RewardConfig)
+    world: WorldConfig = field(default_factory=WorldConfig)
+
+    def __post_init__(self) -> None:
+        for name in ("dt", "land_range", "sensor_range", "goal_radius", "time_limit_factor", "risk_replan_time",
+                     "radar_period", "radar_std", "prediction_horizon"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"NavConfig.{name} must be a finite number > 0, got {value!r}")
+        if not (math.isfinite(self.time_limit_margin) and self.time_limit_margin >= 0):
+            raise ValueError(f"NavConfig.time_limit_margin must be >= 0, got {self.time_limit_margin!r}")
+        for name, low in (("window", 1), ("max_vessels", 2), ("n_lookahead", 1), ("n_sectors", 1)):
+            value = getattr(self, name)
+            if not (isinstance(value, int) and value >= low):
+                raise ValueError(f"NavConfig.{name} must be an int >= {low}, got {value!r}")
+        for name, cls in (("coordinator", CoordinatorConfig), ("reward", RewardConfig), ("world", WorldConfig)):
+            if not isinstance(getattr(self, name), cls):
+                raise ValueError(f"NavConfig.{name} must be a {cls.__name__}")
+        if not self.world.record:
+            raise ValueError("NavConfig.world.record must be True: episode metrics need the trajectory")
+
+
+class ColregsNavEnv(gym.Env):
+    """COLREGs-compliant navigation of an own ship (a Viknes 830 USV by default) among islands and traffic.
+
+    ## Description
+
+    Each episode generates a scenario from the env's seeded generator (or loads a fixed one), plans a global
+    route with the enhanced D* Lite (current-aware, smoothed to the ship's turning radius), and then steps at
+    the decision period ``dt`` (1 s): the agent commands rudder and speed; the targets follow their
+    behaviours (constant course, waypoints, COLREGs give-way, erratic); the world integrates the Nomoto
+    dynamics exactly and updates CPA, the latched COLREGs roles and the events. The global–local coordinator
+    runs inside the env: a sustained cross-track error inflates the route's cells and replans; a sustained
+    small DCPA replans around the EKF-predicted target tracks. Frame: NED, x north, y east, headings
+    clockwise from north.
+
+    ## Action Space
+
+    ``Box(-1, 1, (2,), float32)``: ``[rudder command / δ_max, speed command]``, the speed command mapped
+    linearly from [−1, 1] to [U_min, U_max] of the own ship. Out-of-range values are clipped; a NaN or infinite
+    action raises ``ValueError`` and leaves the env unchanged.
+
+    ## Observation Space
+
+    ``Dict`` with a window of k frames (oldest first; at reset k copies of the first frame):
+    ``nodes`` (k, N_max, 10), ``mask`` (k, N_max), ``rules`` (k, N_max, 6), ``ego`` (k, F_ego), float32 — see
+    :mod:`sb3_colregs.envs.observation` and :mod:`sb3_colregs.envs.graph_features`. Pairwise edge features are
+    derived from the nodes (:func:`~sb3_colregs.envs.graph_features.edge_features`).
+
+    ## Rewards
+
+    ``α·safety + β·compliance + γ·efficiency`` (α 1.5, β 1.0, γ 0.3): see :mod:`sb3_colregs.envs.reward`;
+    ``info["reward_terms"]`` holds the three unweighted terms every step.
+
+    ## Starting State
+
+    The scenario's own-ship start (heading, speed) and targets, from the generator and the reset seed.
+
+    ## Episode End
+
+    Terminated: goal reached (``goal_radius``), collision with a vessel (hull circles touch), grounding, or
+    leaving the area. Truncated: the time limit (the scenario's, else ``time_limit_factor`` × route length /
+    cruise speed + ``time_limit_margin``). At the last step ``info["episode_metrics"]`` holds success,
+    collision, grounding, timeout, path length, mean |curvature|, realised minimum range, minimum DCPA per
+    target, energy, the compliance rate and the per-encounter results (:mod:`sb3_colregs.envs.metrics`), and
+    ``info["is_success"]`` is set (for SB3's ``EvalCallback``).
+
+    ## Arguments
+
+    ``gymnasium.make("ColregsNav-v0", scenario="random", scenario_kwargs=None, case=None, config=None,
+    render_mode=None, **config_overrides)``: ``scenario`` is a generator name (``static``, ``dynamic``,
+    ``crossing``, ``imazu``, ``random``), a scenario file (YAML/JSON) or a ``ScenarioSpec``;
+    ``scenario_kwargs`` go to the generator; ``case`` (1–22) selects an Imazu problem (random per episode
+    when omitted); ``config`` is a :class:`NavConfig` and keyword overrides replace its fields.
+    ``ColregsStatic-v0``, ``ColregsDynamic-v0``, ``ColregsCrossing-v0`` and ``ColregsImazu-v0`` preset
+    ``scenario``.
+
+    ## Version History
+
+    * v0: initial release.
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
+
+    def __init__(
+        self,
+        scenario: str | Path | ScenarioSpec = "random",
+        scenario_kwargs: dict[str, Any] | None = None,
+        case: int | None = None,
+        config: NavConfig | None = None,
+        render_mode: str | None = None,
+        **config_overrides: Any,
+    ) -> None:
+        super().__init__()
+        base = config if config is not None else NavConfig()
+        if not isinstance(base, NavConfig):
+            raise ValueError(f"config must be a NavConfig, got {type(base).__name__}")
+        unknown = sorted(set(config_overrides) - set(NavConfig.__dataclass_fields__))
+        if unknown:
+            raise ValueError(f"unknown ColregsNavEnv option(s) {unknown}; NavConfig fields: "
+                             f"{sorted(NavConfig.__dataclass_fields__)}")
+        self.config = replace(base, **config_overrides) if config_overrides else base
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}")
+        self.render_mode = render_mode
+        self._scenario_kwargs: dict[str, Any] = {}
+        self._fixed_spec: ScenarioSpec | None = None
+        self._generator = ""
+        self.set_scenario(scenario, scenario_kwargs, case)
+        cfg = self.config
+        self._builder = ObservationBuilder(cfg.window, cfg.max_vessels, cfg.n_lookahead, cfg.n_sectors,
+                                           cfg.land_range, cfg.sensor_range)
+        self.observation_space = self._builder.observation_space
+        self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+        self.world: World | None = None
+        self.coordinator: Coordinator | None = None
+        self.guidance: Any = None
+        self._renderer: Any = None
+
+    # ------------------------------------------------------------------ scenarios
+    def set_scenario(
+        self, scenario: str | Path | ScenarioSpec, scenario_kwargs: dict[str, Any] | None = None,
+        case: int | None = None,
+    ) -> None:
+        """Choose what the next resets generate (used by the curriculum through ``env_method``).
+
+        :param scenario: generator name, scenario file path or ``ScenarioSpec``.
+        :param scenario_kwargs: generator options.
+        :param case: Imazu case 1–22 (only with ``scenario="imazu"``).
+        """
+        kwargs = dict(scenario_kwargs or {})
+        if case is not None:
+            if scenario != "imazu":
+                raise ValueError(f"case is only valid with scenario='imazu', got scenario={scenario!r}")
+            if not (isinstance(case, (int, np.integer)) and 1 <= int(case) <= 22):
+                raise ValueError(f"case must be an int in 1..22, got {case!r}")
+            kwargs["case"] = int(case)
+        if isinstance(scenario, ScenarioSpec):
+            self._fixed_spec, self._generator = scenario, ""
+        elif isinstance(scenario, str) and scenario in GENERATORS:
+            # Validate the options now (a bad keyword must fail at construction, not at the first reset).
+            generate(scenario, np.random.default_rng(0), **kwargs)
+            self._fixed_spec, self._generator = None, scenario
+        elif isinstance(scenario, (str, Path)) and (Path(scenario).suffix in _FILE_SUFFIXES or Path(scenario).exists()):
+            self._fixed_spec, self._generator = ScenarioSpec.load(scenario), ""
+        else:
+            raise ValueError(f"scenario must be a generator name {sorted(GENERATORS)}, a YAML/JSON scenario file or "
+                             f"a ScenarioSpec, got {scenario!r}")
+        self._scenario_kwargs = kwargs
+
+    def _next_spec(self) -> ScenarioSpec:
+        if self._fixed_spec is not None:
+            return self._fixed_spec
+        return generate(self._generator, self.np_random, **self._scenario_kwargs)
+
+    # ------------------------------------------------------------------ actions
+    @property
+    def own_params(self) -> Any:
+        """:class:`~sb3_colregs.world.vessel.VesselParams` of the own ship."""
+        return self._require_world().params[0]
+
+    @property
+    def dt(self) -> float:
+        """Decision period in s."""
+        return self.config.dt
+
+    def action_to_commands(self, action: np.ndarray) -> tuple[float, float]:
+        """Map an action in [−1, 1]² to (rudder command in rad, speed command in m/s)."""
+        p = self.own_params
+        a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+        return float(a[0]) * p.delta_max, p.U_min + 0.5 * (float(a[1]) + 1.0) * (p.U_max - p.U_min)
+
+    def commands_to_action(self, rudder: float, speed: float) -> np.ndarray:
+        """Inverse of :meth:`action_to_commands` (clipped to the action box)."""
+        p = self.own_params
+        span = p.U_max - p.U_min
+        a1 = 2.0 * (speed - p.U_min) / span - 1.0 if span > 0 else 0.0
+        return np.clip(np.array([rudder / p.delta_max, a1], dtype=np.float32), -1.0, 1.0)
+
+    def _require_world(self) -> World:
+        if self.world is None:
+            raise RuntimeError("ColregsNavEnv: call reset() first")
+        return self.world
+
+    # ------------------------------------------------------------------ reset
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        cfg = self.config
+        spec = self._next_spec()
+        world = World(spec, self.np_random, cfg.world)
+        cruise = spec.own_ship.speed if spec.own_ship.speed > 0 else 0.5 * world.params[0].U_max
+        current = world.current if (cfg.current_aware_planning and not world.current.is_zero) else None
+        coordinator = Coordinator(world.chart, cfg.coordinator, current=current,
+                                  ship_speed=cruise if current is not None else None)
+        try:
+            coordinator.plan(world.fleet.position[0], world.goal)
+        except UnreachableGoalError as exc:
+            raise ValueError(f"scenario {spec.name!r} (seed {seed}): no route from the start to the goal: {exc}") from exc
+        self.world, self.coordinator, self.spec = world, coordinator, spec
+        route_length = float(coordinator.route_length if hasattr(coordinator, "route_length")
+                             else _polyline_length(coordinator.route))
+        self.time_limit = spec.time_limit or cfg.time_limit_factor * route_length / cruise + cfg.time_limit_margin
+        self._tracker = MultiTargetTracker("cv", meas_std=cfg.radar_std)
+        self._next_fix = 0.0
+        self._risk_time = 0.0
+        self._speed_cmd_frac = float(self.commands_to_action(0.0, spec.own_ship.speed)[1])
+        self._latched_course = np.zeros(world.n_targets)
+        self._latched_speed = np.ones(world.n_targets)
+        self._prev_roles = np.zeros(world.n_targets, dtype=np.int8)
+        self._last_rudder_frac = 0.0
+        self._radar_fix()
+        self.guidance = coordinator.update(world.fleet.position[0], float(world.fleet.heading[0]), world.time)
+        obs = self._builder.reset(self._frame())
+        self._track_roles()
+        self._episode_return = 0.0
+        return obs, {"scenario": spec.name, "time_limit": self.time_limit, "route_length_m": route_length}
+
+    # ------------------------------------------------------------------ step
+    def step(self, action: np.ndarray):
+        world = self._require_world()
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != (2,):
+            raise ValueError(f"action must have shape (2,), got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"action must be finite, got {a.tolist()}; the env state is unchanged")
+        cfg = self.config
+        a = np.clip(a, -1.0, 1.0)
+        p = world.params[0]
+        rudder_cmd, speed_cmd = self.action_to_commands(a)
+        prev_goal, prev_speed = world.goal_distance, float(world.fleet.speed[0])
+        world.step(rudder_cmd, speed_cmd, cfg.dt)
+        self._speed_cmd_frac = float(a[1])
+        fleet = world.fleet
+        self._radar_fix()
+        self._risk_feedback()
+        self.guidance = self.coordinator.update(fleet.position[0], float(fleet.heading[0]), world.time)
+        self._track_roles()
+
+        success = world.goal_distance <= cfg.goal_radius
+        collided = world.collision or world.grounded
+        terminated = bool(success or collided or world.out_of_area)
+        truncated = bool(not terminated and world.time >= self.time_limit)
+
+        rc = cfg.reward
+        at_risk = (world.tcpa > 0) & (world.ranges < cfg.world.colregs.r_colregs)
+        safety = safety_term(rc, collided, world.dcpa, at_risk)
+        cog = float(world.fleet.cog[0])
+        course_change = wrap_to_pi(cog - self._latched_course) if world.n_targets else self._latched_course
+        speed_change = (float(fleet.speed[0]) - self._latched_speed) / np.maximum(self._latched_speed, 0.1)
+        compliance = compliance_term(rc, world.roles, course_change, speed_change, world.dcpa, world.ranges)
+        accel = abs(float(fleet.speed[0]) - prev_speed) / cfg.dt
+        efficiency = efficiency_term(rc, prev_goal - world.goal_distance, self.guidance.cross_track_error,
+                                     float(fleet.rudder[0]) / p.delta_max, min(accel / p.accel_max, 1.0), success)
+        reward = total_reward(rc, safety, compliance, efficiency)
+        self._episode_return += reward
+
+        near_miss = world.n_targets > 0 and float(world.ranges.min()) < cfg.world.colregs.r_min
+        level = 2 if (terminated and not world.out_of_area) else (1 if (world.roles.any() or near_miss) else 0)
+        info: dict[str, Any] = {
+            "reward_terms": {"safety": safety, "compliance": compliance, "efficiency": efficiency},
+            "per_level": level,
+            "replanned": bool(self.guidance.replanned),
+            "roles": world.roles.copy(),
+        }
+        obs = self._builder.push(self._frame())
+        if terminated or truncated:
+            metrics = episode_metrics(
+                world.trajectory(), success=bool(success), collision=bool(world.collision),
+                grounding=bool(world.grounded), timeout=truncated, energy_mj=world.energy_mj,
+                colregs_config=cfg.world.colregs,
+            )
+            metrics["out_of_area"] = bool(world.out_of_area and not (success or collided))
+            metrics["scenario"] = self.spec.name
+            metrics["episode_return"] = self._episode_return
+            metrics["n_replans"] = len(self.coordinator.replan_log)
+            info["episode_metrics"] = metrics
+            info["is_success"] = bool(success)
+        return obs, float(reward), terminated, truncated, info
+
+    # ------------------------------------------------------------------ internals
+    def _radar_fix(self) -> None:
+        """Feed the EKF tracker a noisy position fix of every target in radar range once per radar period."""
+        world, cfg = self.world, self.config
+        if world.n_targets == 0 or world.time + 1e-9 < self._next_fix:
+            return
+        if len(self._tracker):
+            self._tracker.predict(cfg.radar_period)
+        seen = np.flatnonzero(world.ranges <= cfg.sensor_range)
+        if seen.size:
+            pos = world.fleet.position[1:][seen]
+            noisy = pos + self.np_random.normal(0.0, cfg.radar_std, pos.shape)
+            self._tracker.update(seen.tolist(), noisy, velocity=world.velocity[1:][seen])
+        self._next_fix = world.time + cfg.radar_period
+
+    def _risk_feedback(self) -> None:
+        """Replan around predicted target tracks after a sustained small DCPA (paper Sec. 3.5)."""
+        world, cfg = self.world, self.config
+        if world.n_targets == 0:
+            return
+        danger = (world.tcpa > 0) & (world.ranges < cfg.world.colregs.r_colregs) & (world.dcpa < cfg.reward.d_safe)
+        self._risk_time = self._risk_time + cfg.dt if danger.any() else 0.0
+        if self._risk_time >= cfg.risk_replan_time and len(self._tracker):
+            ids, pred, _ = self._tracker.predict_positions(cfg.prediction_horizon, cfg.radar_period * 5)
+            keep = [k for k, tid in enumerate(ids) if danger[tid]]
+            if keep:
+                self.coordinator.set_predicted_obstacles(pred[keep], cfg.radar_period * 5, replan=True)
+            self._risk_time = 0.0
+
+    def _track_roles(self) -> None:
+        """Remember own course and speed when a role is latched (the reference of the compliance term)."""
+        world = self.world
+        roles = world.roles
+        new = (roles != self._prev_roles) & (roles != Encounter.NONE)
+        if new.any():
+            self._latched_course[new] = float(world.fleet.cog[0])
+            self._latched_speed[new] = max(float(world.fleet.speed[0]), 0.1)
+        self._prev_roles = roles.copy()
+
+    def _frame(self) -> dict[str, np.ndarray]:
+        world, cfg, g = self.world, self.config, self.guidance
+        fleet = world.fleet
+        p = world.params[0]
+        pos = fleet.position
+        heading = fleet.heading
+        own = pos[0]
+        land = (world.chart.sector_ranges(own, float(heading[0]), cfg.n_sectors, cfg.land_range)
+                if world.chart.islands else np.full(cfg.n_sectors, cfg.land_range))
+        current = world.current.velocity(own[None])[0] if not world.current.is_zero else np.zeros(2)
+        ego = self._builder.ego_vector(
+            own_position=own, own_heading=float(heading[0]), sog=float(fleet.sog[0]),
+            yaw_rate_frac=float(fleet.yaw_rate[0]) / p.r_max, rudder_frac=float(fleet.rudder[0]) / p.delta_max,
+            speed_cmd_frac=self._speed_cmd_frac, cte=g.cross_track_error, heading_error=g.heading_error,
+            waypoints=g.waypoints[: cfg.n_lookahead], goal=world.goal, land_ranges=land, current=current,
+            time_left_frac=max(0.0, 1.0 - world.time / self.time_limit),
+        )
+        return self._builder.frame(pos, heading, world.velocity, fleet.sog, world.lengths, world.roles, ego)
+
+    # ------------------------------------------------------------------ render
+    def render(self) -> np.ndarray | None:
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
+            return None
+        world = self._require_world()
+        if self._renderer is None:
+            from sb3_colregs.envs.render import Renderer
+
+            self._renderer = Renderer(self.render_mode)
+        traj = world.trajectory()
+        return self._renderer.draw(
+            area=world.chart.area, islands=list(world.chart.islands), route=self.coordinator.route, goal=world.goal,
+            tracks=traj.position, heading=world.fleet.heading, length=world.lengths,
+            title=f"{self.spec.name}  t = {world.time:.0f} s",
+        )
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+
+def _polyline_length(points: np.ndarray) -> float:
+    seg = np.diff(points, axis=0)
+    return float(np.hypot(seg[:, 0], seg[:, 1]).sum())

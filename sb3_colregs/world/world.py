@@ -1,0 +1,408 @@
+"""The vessel world: own ship + targets, chart, current, traffic, COLREGs roles, events, one step at a time.
+
+:class:`World` is built from a :class:`~sb3_colregs.envs.scenarios.ScenarioSpec`. Row 0 of its
+:class:`~sb3_colregs.world.dynamics.VesselBatch` is the own ship (OS), rows 1..m the targets (TS), in
+the spec's order. Each :meth:`World.step`:
+
+1. asks :class:`~sb3_colregs.world.traffic.Traffic` for the targets' heading/speed commands and turns
+   the headings into rudder commands with the targets' heading autopilot;
+2. integrates all vessels at once with the own ship's rudder/speed commands and the current at each
+   vessel's position (held over the step);
+3. updates, vectorised over targets, the range, DCPA/TCPA (``reference/colregs.md``: TCPA =
+   −(p·v)/|v|², DCPA = |p × v|/|v|, |v| = 0 ⇒ TCPA 0, DCPA = range; ground velocities), the latched
+   COLREGs roles (:class:`~sb3_colregs.colregs.tracker.RoleTracker`; the stateless classification
+   is available on demand as :attr:`World.encounters`), the realised minimum range, and the events.
+
+Events (all refer to the own ship):
+
+- *collision* with target j when the range, minimised over the step along the straight segment
+  between the relative positions at the step's start and end (so a fast pass between two samples is
+  not missed), falls below ``(L_os + L_j)/2 + collision_margin``: the hulls' bounding circles touch.
+  For slender hulls this is conservative (the true hulls touch only when aligned end to end).
+- *grounding* when the own ship is on land or closer to it than half its length plus
+  ``grounding_margin`` (``Chart.distance_to_land``).
+- *out of area* when the own ship leaves the chart area.
+
+The world records a :class:`~sb3_colregs.world.trajectory.Trajectory` (preallocated, doubling
+buffers; a few µs per step) unless ``record=False``. :meth:`snapshot`/:meth:`restore` copy the
+complete state (vessels, traffic behaviours and their random generator, role tracker, energy, time,
+events, recording) so that stepping after a restore repeats the original future bit for bit.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from sb3_colregs.colregs.encounters import ColregsConfig, classify
+from sb3_colregs.colregs.tracker import RoleTracker
+from sb3_colregs.envs.scenarios import ScenarioSpec
+from sb3_colregs.world.chart import Chart
+from sb3_colregs.world.current import CurrentField, Vortex
+from sb3_colregs.world.dynamics import VesselBatch
+from sb3_colregs.world.energy import EnergyMeter
+from sb3_colregs.world.trajectory import Trajectory
+from sb3_colregs.world.vessel import get_vessel_class
+
+_EPS_V2 = 1e-12  # (m/s)²: below this the relative velocity is treated as zero (CPA convention)
+
+
+@dataclass(frozen=True)
+class WorldConfig:
+    """Options of the :class:`World`.
+
+    :param colregs: thresholds of the role tracker and the classification.
+    :param collision_margin: m added to (L_os + L_ts)/2 for the collision test (>= 0).
+    :param grounding_margin: m added to L_os/2 for the grounding test (>= 0).
+    :param record: record a :class:`Trajectory` of every step.
+    """
+
+    colregs: ColregsConfig = field(default_factory=ColregsConfig)
+    collision_margin: float = 0.0
+    grounding_margin: float = 0.0
+    record: bool = True
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.colregs, ColregsConfig):
+            raise ValueError(f"colregs: must be a ColregsConfig, got {type(self.colregs).__name__}")
+        for name in ("collision_margin", "grounding_margin"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0.0):
+                raise ValueError(f"{name}: must be a finite number >= 0 (m), got {v!r}")
+
+
+class _Recorder:
+    """Preallocated trajectory buffers that double when full."""
+
+    _FIELDS = ("time", "position", "heading", "course", "speed")
+
+    def __init__(self, n: int, capacity: int) -> None:
+        self.n = n
+        self.size = 0
+        self._allocate(max(16, capacity))
+
+    def _allocate(self, cap: int) -> None:
+        self.time = np.empty(cap)
+        self.position = np.empty((cap, self.n, 2))
+        self.heading = np.empty((cap, self.n))
+        self.course = np.empty((cap, self.n))
+        self.speed = np.empty((cap, self.n))
+
+    def _grow(self, cap: int) -> None:
+        keep = self.state()
+        self._allocate(cap)
+        for name, arr in zip(self._FIELDS, keep):
+            getattr(self, name)[: arr.shape[0]] = arr
+
+    def append(
+        self, t: float, north: np.ndarray, east: np.ndarray, heading: np.ndarray, cog: np.ndarray, sog: np.ndarray
+    ) -> None:
+        k = self.size
+        if k == self.time.shape[0]:
+            self._grow(2 * k)
+        self.time[k] = t
+        pos = self.position[k]
+        pos[:, 0] = north
+        pos[:, 1] = east
+        self.heading[k] = heading
+        self.course[k] = cog
+        self.speed[k] = sog
+        self.size = k + 1
+
+    def state(self) -> tuple[np.ndarray, ...]:
+        """Copies of the recorded rows."""
+        k = self.size
+        return tuple(getattr(self, name)[:k].copy() for name in self._FIELDS)
+
+    def set_state(self, state: tuple[np.ndarray, ...]) -> None:
+        k = state[0].shape[0]
+        if self.time.shape[0] < k:
+            self._allocate(2 * k)
+        for name, arr in zip(self._FIELDS, state):
+            getattr(self, name)[:k] = arr
+        self.size = k
+
+
+class World:
+    """Own ship + targets on a chart with current and traffic; see the module docstring.
+
+    Attributes updated by every :meth:`step` (and set at construction; arrays are fresh objects each
+    step, so a reference taken earlier keeps its values):
+
+    - ``time`` (s), ``n_steps``;
+    - ``fleet``: the :class:`VesselBatch` (row 0 own ship);
+    - ``ranges``, ``dcpa``, ``tcpa``: (m,) per target, m and s;
+    - ``roles``: (m,) int8 latched :class:`~sb3_colregs.colregs.encounters.Encounter` codes;
+    - ``min_range``: (m,) realised minimum range so far (swept over each step), m;
+    - ``collided``: (m,) bool, collision with that target in the last step; ``collision``: any;
+    - ``grounded``, ``out_of_area``: bool; ``land_distance`` (m, own ship); ``goal_distance`` (m).
+
+    :param spec: the scenario.
+    :param rng: random generator for the traffic behaviours (the only randomness of the world).
+    :param config: world options.
+    """
+
+    def __init__(self, spec: ScenarioSpec, rng: np.random.Generator, config: WorldConfig | None = None) -> None:
+        if not isinstance(spec, ScenarioSpec):
+            raise ValueError(f"spec: must be a ScenarioSpec, got {type(spec).__name__}")
+        if not isinstance(rng, np.random.Generator):
+            raise ValueError(f"rng: must be a numpy.random.Generator, got {type(rng).__name__}")
+        self.spec = spec
+        self.config = config or WorldConfig()
+        cfg = self.config
+        os_ = spec.own_ship
+        targets = spec.targets
+        self.names: list[str] = ["own_ship"] + [t.name for t in targets]
+        self.params = [get_vessel_class(os_.vessel_class)] + [get_vessel_class(t.vessel_class) for t in targets]
+        self.n = len(self.params)
+        self.n_targets = self.n - 1
+        self.fleet = VesselBatch(
+            self.params,
+            north=np.array([os_.start[0]] + [t.north for t in targets]),
+            east=np.array([os_.start[1]] + [t.east for t in targets]),
+            heading=np.array([os_.heading] + [t.course for t in targets]),
+            speed=np.array([os_.speed] + [t.speed for t in targets]),
+        )
+        self.chart = Chart(spec.island_polygons(), area=spec.area, resolution=spec.resolution)
+        self.current = CurrentField(
+            uniform=spec.current.uniform,
+            vortices=[Vortex(v.north, v.east, v.circulation, v.core_radius) for v in spec.current.vortices],
+        )
+        self.traffic = _make_traffic(spec, rng) if self.n_targets else None
+        self.autopilot = _make_autopilot(self.params[1:]) if self.n_targets else None
+        self.energy = EnergyMeter(self.params[:1])
+        self.tracker = RoleTracker(
+            self.n_targets,
+            cfg.colregs,
+            own_length=self.params[0].length,
+            ts_length=np.array([p.length for p in self.params[1:]]),
+        )
+        self.goal = np.array(os_.goal, dtype=np.float64)
+        self.lengths = np.array([p.length for p in self.params])
+        self.collision_distance = 0.5 * (self.lengths[0] + self.lengths[1:]) + cfg.collision_margin
+        self.grounding_distance = 0.5 * self.lengths[0] + cfg.grounding_margin
+        self._area = spec.area
+        # Hot-path constants.
+        self._current_kind = "none" if self.current.is_zero else ("uniform" if not self.current.vortices else "field")
+        self._uniform = np.broadcast_to(np.asarray(self.current.uniform, dtype=np.float64), (self.n, 2)).copy()
+        self._rudder_cmd = np.zeros(self.n)
+        self._speed_cmd = np.zeros(self.n)
+        self._r_rearm = cfg.colregs.r_colregs * (1.0 + cfg.colregs.latch_hysteresis)
+        self._no_roles = np.zeros(self.n_targets, dtype=np.int8)
+        self._tracker_idle = False
+        self._near = float(self.collision_distance.max(initial=0.0)) + 100.0  # swept test below this range
+        self._recorder = _Recorder(self.n, int((spec.time_limit or 3600.0) + 2)) if cfg.record else None
+        # Before the first step the fleet knows no current: ground velocity = water velocity + current.
+        self._vel0 = None
+        if self._current_kind != "none":
+            self._vel0 = self._current_at()
+        self.time = 0.0
+        self.n_steps = 0
+        self.min_range = np.full(self.n_targets, np.inf)
+        self._update(first=True)
+
+    @classmethod
+    def from_spec(cls, spec: ScenarioSpec, rng: np.random.Generator, config: WorldConfig | None = None) -> World:
+        """Build a world from a scenario (same as the constructor)."""
+        return cls(spec, rng, config)
+
+    # ------------------------------------------------------------------ stepping
+    def _current_at(self) -> np.ndarray | None:
+        """(n, 2) current at every vessel now, or None without current."""
+        if self._current_kind == "none":
+            return None
+        if self._current_kind == "uniform":
+            return self._uniform
+        return self.current.velocity(self.fleet.position)
+
+    def step(self, own_rudder_cmd: float, own_speed_cmd: float, dt: float = 1.0) -> None:
+        """Advance the world by ``dt`` seconds.
+
+        :param own_rudder_cmd: own-ship rudder command in rad (saturated at its δ_max).
+        :param own_speed_cmd: own-ship speed command through water in m/s (clipped to [U_min, U_max]).
+        :param dt: step length in s (> 0).
+        """
+        fleet = self.fleet
+        rudder, speed = self._rudder_cmd, self._speed_cmd
+        if self.n_targets:
+            hdg_cmd, spd_cmd = self.traffic.commands(self.time, fleet)
+            rudder[1:] = self.autopilot.rudder(hdg_cmd, fleet, dt)  # type: ignore[union-attr]
+            speed[1:] = spd_cmd
+        rudder[0] = own_rudder_cmd
+        speed[0] = own_speed_cmd
+        self._prev_pn = self._pn
+        self._prev_pe = self._pe
+        fleet.step(rudder, speed, self._current_at(), dt)
+        self.energy.update(fleet.speed[:1], fleet.rudder[:1], dt)
+        self.time += dt
+        self.n_steps += 1
+        self._vel0 = None
+        self._update(first=False)
+
+    def _update(self, first: bool) -> None:
+        fleet = self.fleet
+        north, east = fleet.north, fleet.east
+        if self._vel0 is None:
+            vn, ve, cog, sog = fleet.vel_north, fleet.vel_east, fleet.cog, fleet.sog
+        else:
+            vn = fleet.vel_north + self._vel0[:, 0]
+            ve = fleet.vel_east + self._vel0[:, 1]
+            cog = np.arctan2(ve, vn)
+            cog = np.where(cog >= math.pi, cog - 2.0 * math.pi, cog)
+            sog = np.hypot(vn, ve)
+        on, oe = float(north[0]), float(east[0])
+        if self.n_targets:
+            pn = north[1:] - on
+            pe = east[1:] - oe
+            wn = vn[1:] - vn[0]
+            we = ve[1:] - ve[0]
+            rng = np.hypot(pn, pe)
+            v2 = wn * wn + we * we
+            pv = pn * wn + pe * we
+            moving = v2 > _EPS_V2
+            safe = np.where(moving, v2, 1.0)
+            self.tcpa = np.where(moving, -pv / safe, 0.0)
+            self.dcpa = np.where(moving, np.abs(pn * we - pe * wn) / np.sqrt(safe), rng)
+            self.ranges = rng
+            self._pn, self._pe = pn, pe
+            swept = rng
+            if not first and rng.min() < self._near:
+                swept = self._swept_min(pn, pe)
+            self.min_range = np.minimum(self.min_range, swept)
+            self.collided = swept < self.collision_distance
+            self.collision = bool(self.collided.any())
+            if rng.min() > self._r_rearm and self._tracker_idle:
+                # Exactly what the tracker would do: nothing latched, nothing to clear, all beyond re-arm.
+                self.roles = self._no_roles.copy()
+            else:
+                self.roles = self.tracker.update(
+                    (on, oe),
+                    float(cog[0]),
+                    float(sog[0]),
+                    np.stack((north[1:], east[1:]), axis=-1),
+                    cog[1:],
+                    sog[1:],
+                )
+                self._tracker_idle = bool(rng.min() > self._r_rearm)
+        else:
+            self._pn = self._pe = np.zeros(0)
+            self.tcpa = self.dcpa = self.ranges = np.zeros(0)
+            self.collided = np.zeros(0, dtype=bool)
+            self.collision = False
+            self.roles = self._no_roles.copy()
+        n0, n1, e0, e1 = self._area
+        self.out_of_area = not (n0 <= on <= n1 and e0 <= oe <= e1)
+        own = np.array([[on, oe]])
+        self.land_distance = float(self.chart.distance_to_land(own)[0]) if self.chart.islands else math.inf
+        self.grounded = self.land_distance < self.grounding_distance
+        self.goal_distance = math.hypot(self.goal[0] - on, self.goal[1] - oe)
+        self._vn, self._ve = vn, ve
+        if self._recorder is not None:
+            self._recorder.append(self.time, north, east, fleet.heading, cog, sog)
+
+    def _swept_min(self, pn: np.ndarray, pe: np.ndarray) -> np.ndarray:
+        """Minimum range over the last step along the segment between the previous and new relative positions."""
+        an, ae = self._prev_pn, self._prev_pe
+        dn, de = pn - an, pe - ae
+        d2 = dn * dn + de * de
+        s = np.clip(-(an * dn + ae * de) / np.where(d2 > 0.0, d2, 1.0), 0.0, 1.0)
+        return np.hypot(an + s * dn, ae + s * de)
+
+    # ------------------------------------------------------------------ read-only views
+    @property
+    def velocity(self) -> np.ndarray:
+        """(n, 2) ground velocities (north, east) in m/s, current included (fresh array)."""
+        return np.stack((self._vn, self._ve), axis=-1)
+
+    @property
+    def encounters(self) -> np.ndarray:
+        """(m,) stateless COLREGs classification of every target now (computed on demand)."""
+        f = self.fleet
+        vel = self.velocity
+        course = np.arctan2(vel[:, 1], vel[:, 0])
+        speed = np.hypot(vel[:, 0], vel[:, 1])
+        return classify(f.position[0], course[0], speed[0], f.position[1:], course[1:], speed[1:], self.config.colregs)
+
+    @property
+    def energy_mj(self) -> float:
+        """Own-ship propulsion energy so far in MJ."""
+        return float(self.energy.energy_mj[0])
+
+    def trajectory(self) -> Trajectory:
+        """The recorded trajectory so far (copies).
+
+        :raises RuntimeError: when the world was built with ``record=False``.
+        """
+        if self._recorder is None:
+            raise RuntimeError("trajectory: this World was built with WorldConfig(record=False)")
+        t, pos, hdg, cog, sog = self._recorder.state()
+        return Trajectory(
+            time=t, position=pos, heading=hdg, course=cog, speed=sog, length=self.lengths.copy(), names=list(self.names)
+        )
+
+    # ------------------------------------------------------------------ snapshot / restore
+    _DERIVED = (
+        "ranges",
+        "dcpa",
+        "tcpa",
+        "roles",
+        "min_range",
+        "collided",
+        "collision",
+        "grounded",
+        "out_of_area",
+        "land_distance",
+        "goal_distance",
+        "_pn",
+        "_pe",
+        "_vn",
+        "_ve",
+        "_vel0",
+        "_tracker_idle",
+        "time",
+        "n_steps",
+    )
+
+    def snapshot(self) -> dict[str, Any]:
+        """A complete copy of the mutable state (see :meth:`restore`)."""
+        return {
+            "fleet": self.fleet.get_state(),
+            "traffic": copy.deepcopy(self.traffic),
+            "autopilot": copy.deepcopy(self.autopilot),
+            "tracker": copy.deepcopy(self.tracker),
+            "energy": (self.energy.energy_j.copy(), self.energy.elapsed),
+            "recorder": None if self._recorder is None else self._recorder.state(),
+            "derived": {k: copy.copy(getattr(self, k)) for k in self._DERIVED},
+        }
+
+    def restore(self, snap: dict[str, Any]) -> None:
+        """Return exactly to the state of :meth:`snapshot` (the snapshot itself stays reusable)."""
+        self.fleet.set_state(snap["fleet"])
+        self.traffic = copy.deepcopy(snap["traffic"])
+        self.autopilot = copy.deepcopy(snap["autopilot"])
+        self.tracker = copy.deepcopy(snap["tracker"])
+        self.energy.energy_j[:] = snap["energy"][0]
+        self.energy.elapsed = snap["energy"][1]
+        if self._recorder is not None:
+            self._recorder.set_state(snap["recorder"])
+        for k, v in snap["derived"].items():
+            setattr(self, k, copy.copy(v))
+
+
+def _make_traffic(spec: ScenarioSpec, rng: np.random.Generator) -> Any:
+    from sb3_colregs.world.traffic import BehaviourSpec, Traffic
+
+    behaviours = [
+        BehaviourSpec(kind=t.behaviour, waypoints=t.waypoints, params=dict(t.behaviour_params)) for t in spec.targets
+    ]
+    return Traffic(behaviours, rng)
+
+
+def _make_autopilot(params: list[Any]) -> Any:
+    from sb3_colregs.world.autopilot import HeadingAutopilot
+
+    return HeadingAutopilot(params)
