@@ -85,19 +85,25 @@ class NaiveEdgeGATLayer(EdgeGATLayer):
         self.a_edge = th.nn.Parameter(th.randn(n_heads, head_dim) * 0.1)
 
     def forward(
-        self, x: th.Tensor, edges: th.Tensor, allowed: th.Tensor, return_attention: bool = False
+        self,
+        x: th.Tensor,
+        edges: th.Tensor,
+        allowed: th.Tensor,
+        return_attention: bool = False,
+        n_queries: int | None = None,
     ) -> tuple[th.Tensor, th.Tensor | None]:
         g, n, _ = x.shape
+        q = n if n_queries is None else n_queries
         z = self.proj(x).view(g, n, self.n_heads, self.head_dim)
-        e = self.edge_embed(edges).view(g, n, n, self.n_heads, self.head_dim)  # the per-edge embedding
-        s_src = th.einsum("gnhd,hd->ghn", z, self.a_src)
+        e = self.edge_embed(edges[:, :q]).view(g, q, n, self.n_heads, self.head_dim)  # per-edge embedding
+        s_src = th.einsum("gnhd,hd->ghn", z[:, :q], self.a_src)
         s_dst = th.einsum("gnhd,hd->ghn", z, self.a_dst)
         bias = (e * self.a_edge).sum(-1).permute(0, 3, 1, 2)
         logits = F.leaky_relu(s_src[..., :, None] + s_dst[..., None, :] + bias, self.negative_slope)
-        attn = th.softmax(logits.masked_fill(~allowed, float("-inf")), dim=-1)
+        attn = th.softmax(logits.masked_fill(~allowed[:, :, :q], float("-inf")), dim=-1)
         msg = th.einsum("ghij,gjhd->ghid", attn, z) + th.einsum("ghij,gijhd->ghid", attn, e)
-        msg = msg.transpose(1, 2).reshape(g, n, self.n_heads * self.head_dim)
-        return self.norm(x + self.out(F.elu(msg))), None
+        msg = msg.transpose(1, 2).reshape(g, q, self.n_heads * self.head_dim)
+        return self.norm(x[:, :q] + self.out(F.elu(msg))), None
 
 
 def _median_time(fn: Any, repeats: int) -> float:
@@ -178,32 +184,37 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=1, help="torch.set_num_threads for throughput runs")
     parser.add_argument("--repeats", type=int, default=5, help="timed repeats (median reported)")
     parser.add_argument("--quick", action="store_true", help="fewer calls/steps (smoke run)")
+    parser.add_argument("--only", choices=("latency", "train", "gat"), help="run one section only")
     args = parser.parse_args()
-    n_calls = 100 if args.quick else 500
-    print(f"torch {th.__version__}, interop threads {th.get_num_interop_threads()}, {args.repeats} repeats")
-    print("\n| decision latency, batch 1, model.predict | threads | p50 ms | p99 ms |\n|---|---|---|---|")
-    for name in ("paper", "cpu"):
-        for threads in sorted({1, 2, args.threads}):
-            p50, p99 = latency(name, threads, n_calls)
-            print(f"| {name} | {threads} | {p50:.2f} | {p99:.2f} |", flush=True)
+    run = {"latency", "train", "gat"} if args.only is None else {args.only}
+    print(f"torch {th.__version__}, {args.repeats} repeats")
+
+    if "latency" in run:
+        n_calls = 100 if args.quick else 500
+        print("\n| decision latency, batch 1, model.predict | threads | p50 ms | p99 ms |\n|---|---|---|---|")
+        for name in ("paper", "cpu"):
+            for threads in sorted({1, 2, args.threads}):
+                p50, p99 = latency(name, threads, n_calls)
+                print(f"| {name} | {threads} | {p50:.2f} | {p99:.2f} |", flush=True)
 
     th.set_num_threads(args.threads)
-    print(f"\n| SAC gradient steps/s, batch 256 ({args.threads} threads) | steps/s |\n|---|---|")
-    runs = (
-        ("mlp", "mlp", 20, None),
-        ("cpu", "cpu", 6, None),
-        ("cpu + GAT edge values", "cpu", 6, {"gat_edge_values": True}),
-        ("paper", "paper", 2, None),
-    )
-    for label, preset, steps, overrides in runs:
-        n = max(1, steps // 2) if args.quick else steps
-        rate = gradient_steps_per_s(preset, args.repeats, n, overrides)
-        print(f"| {label} | {rate:.2f} |", flush=True)
+    if "train" in run:
+        print(f"\n| SAC gradient steps/s, batch 256 ({args.threads} threads) | steps/s |\n|---|---|")
+        runs = (
+            ("mlp", "mlp", 20, None),
+            ("cpu", "cpu", 6, None),
+            ("cpu + GAT edge values", "cpu", 6, {"gat_edge_values": True}),
+            ("paper", "paper", 2, None),
+        )
+        for label, preset, steps, overrides in runs:
+            n = max(1, steps // 2) if args.quick else steps
+            print(f"| {label} | {gradient_steps_per_s(preset, args.repeats, n, overrides):.2f} |", flush=True)
 
-    print(f"\n| paper extractor fwd+bwd, batch 256 ({args.threads} threads) | ms |\n|---|---|")
-    for naive in (False, True):
-        label = "naive per-edge embedding GAT" if naive else "factored edge terms (ours)"
-        print(f"| {label} | {extractor_fwd_bwd_ms(naive, args.repeats):.1f} |", flush=True)
+    if "gat" in run:
+        print(f"\n| paper extractor fwd+bwd, batch 256 ({args.threads} threads) | ms |\n|---|---|")
+        for naive in (False, True):
+            label = "naive per-edge embedding GAT" if naive else "factored edge terms (ours)"
+            print(f"| {label} | {extractor_fwd_bwd_ms(naive, args.repeats):.1f} |", flush=True)
 
 
 if __name__ == "__main__":

@@ -240,7 +240,7 @@ def _versions() -> dict[str, str]:
     import stable_baselines3
     import torch
 
-    return {
+    versions = {
         "sb3_colregs": sb3_colregs.__version__,
         "stable_baselines3": stable_baselines3.__version__,
         "torch": torch.__version__,
@@ -248,6 +248,7 @@ def _versions() -> dict[str, str]:
         "numpy": np.__version__,
         "python": platform.python_version(),
     }
+    return {k: str(v) for k, v in versions.items()}
 
 
 def main(argv: Sequence[str] | None = None) -> Path:

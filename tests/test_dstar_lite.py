@@ -315,20 +315,26 @@ def test_two_level_takes_documented_branch_and_stays_optimal() -> None:
 
     grid = np.ones((30, 30))
     grid[10:20, 14] = np.inf
-    start, goal = (2, 2), (27, 27)  # octile start→goal distance 25·√2 ≈ 35.4; 0.25 of it ≈ 8.8 cells
-    planner = TwoLevelPlanner(grid, start, goal, config=TwoLevelConfig(max_incremental_cells=6,
-                                                                       near_goal_fraction=0.25))
+    start, goal = (2, 2), (27, 27)
+    config = TwoLevelConfig(near_goal_fraction=0.25, max_incremental_cells=6, far_fraction=0.9,
+                            far_max_incremental_cells=12)
+    planner = TwoLevelPlanner(grid, start, goal, config=config)
     path, cost = planner.plan()
     assert cost == pytest.approx(oracle_cost(grid, start, goal, 8), rel=1e-9)
+    # (cells, new costs, documented branch, range of rho = nearest goal distance / start goal distance)
     cases = [
-        ([(8, 8), (8, 9), (9, 8)], [np.inf] * 3, "incremental"),  # 3 cells, ~18 cells from the goal
-        ([(5, c) for c in range(4, 12)], [5.0] * 8, "fresh"),  # 8 changed cells > 6
-        ([(24, 25)], [np.inf], "fresh"),  # 3.4 cells from the goal < 8.8
-        ([(24, 25)], [np.inf], None),  # no change
-        ([(8, 8), (8, 9), (9, 8)], [1.0] * 3, "incremental"),
+        ([(8, 8), (8, 9), (9, 8)], [np.inf] * 3, "incremental", (0.25, 0.9)),  # 3 <= 6 cells
+        ([(5, c) for c in range(4, 12)], [5.0] * 8, "fresh", (0.25, 0.9)),  # 8 > 6 cells, rho < far_fraction
+        ([(24, 25)], [np.inf], "fresh", (0.0, 0.25)),  # near the goal
+        ([(24, 25)], [np.inf], None, (0.0, 0.25)),  # nothing changes
+        ([(8, 8), (8, 9), (9, 8)], [1.0] * 3, "incremental", (0.25, 0.9)),
+        ([(0, c) for c in range(10)], [3.0] * 10, "incremental", (0.9, 9.0)),  # far: 10 <= 12 cells
+        ([(1, c) for c in range(14)], [3.0] * 14, "fresh", (0.9, 9.0)),  # far: 14 > 12 cells
     ]
-    for cells, values, mode in cases:
+    for cells, values, mode, (rho_lo, rho_hi) in cases:
         planner.move_start(path[1])
+        rho = min(octile(c, goal) for c in cells) / octile(planner.start, goal)
+        assert rho_lo <= rho < rho_hi
         for c, v in zip(cells, values):
             grid[c] = v
         assert planner.choose_mode(cells, values) == mode
@@ -337,7 +343,7 @@ def test_two_level_takes_documented_branch_and_stays_optimal() -> None:
         path, cost = planner.plan()
         assert cost == pytest.approx(oracle_cost(grid, planner.start, goal, 8), rel=1e-9)
         check_path(path, cost, grid, planner.start, goal, 8)
-    assert (planner.incremental_replans, planner.fresh_replans) == (2, 2)
+    assert (planner.incremental_replans, planner.fresh_replans) == (3, 3)
 
 
 def test_two_level_random_sequence_optimal_in_both_modes() -> None:
@@ -346,7 +352,7 @@ def test_two_level_random_sequence_optimal_in_both_modes() -> None:
     rng = np.random.default_rng(5)
     grid, start, goal = random_map(rng, shape=(20, 24))
     planner = TwoLevelPlanner(grid, start, goal, config=TwoLevelConfig(max_incremental_cells=4,
-                                                                       near_goal_fraction=0.3))
+                                                                       near_goal_fraction=0.3, far_fraction=1.0))
     path, _ = planner.plan()
     for _ in range(30):
         if len(path) > 2:
@@ -374,3 +380,7 @@ def test_two_level_config_validation() -> None:
         TwoLevelConfig(max_incremental_cells=-1)
     with pytest.raises(ValueError, match="near_goal_fraction"):
         TwoLevelConfig(near_goal_fraction=1.5)
+    with pytest.raises(ValueError, match="far_fraction"):
+        TwoLevelConfig(near_goal_fraction=0.5, far_fraction=0.4)
+    with pytest.raises(ValueError, match="far_max_incremental_cells"):
+        TwoLevelConfig(max_incremental_cells=10, far_max_incremental_cells=5)

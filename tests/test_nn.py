@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -369,6 +370,7 @@ def test_attention_weights() -> None:
         (dict(n_layers=0), "n_layers"),
         (dict(features_dim=2.5), "features_dim"),
         (dict(nognn_aggregation="sum"), "nognn_aggregation"),
+        (dict(use_gnn="no"), "use_gnn"),
     ],
 )
 def test_invalid_kwargs(kwargs: dict, match: str) -> None:
@@ -476,3 +478,20 @@ def test_cuda_forward_matches_cpu() -> None:
         ref = ext(obs)
         out = ext.to("cuda")({key: value.cuda() for key, value in obs.items()}).cpu()
     th.testing.assert_close(out, ref, rtol=1e-4, atol=1e-4)
+
+
+def test_save_load_predicts_identically(tmp_path: Path) -> None:
+    env = FakeWindowEnv()
+    policy_kwargs = dict(
+        features_extractor_class=TEFeaturesExtractor, features_extractor_kwargs=SMALL, net_arch=[16, 16]
+    )
+    model = SAC("MultiInputPolicy", env, policy_kwargs=policy_kwargs, buffer_size=50, seed=0, device="cpu")
+    path = tmp_path / "tesac.zip"
+    model.save(path)
+    loaded = SAC.load(path, buffer_size=1, device="cpu")
+    assert isinstance(loaded.actor.features_extractor, TEFeaturesExtractor)
+    for seed in range(3):
+        obs, _ = env.reset(seed=seed)
+        a0, _ = model.predict(obs, deterministic=True)
+        a1, _ = loaded.predict(obs, deterministic=True)
+        np.testing.assert_array_equal(a0, a1)

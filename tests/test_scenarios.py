@@ -164,6 +164,10 @@ BAD_FILES = [
     ("targets[0].east", 9000.0, r"^targets\[0\]\.north/east: .* outside the area"),
     ("targets[0].speed_mps", True, r"^targets\[0\]\.speed_mps: must be a number"),
     ("targets", {"a": 1}, r"^targets: must be a list"),
+    # Behaviour parameters are checked by the traffic module's BehaviourSpec (names and ranges).
+    ("targets[2].behaviour_params.turn_deg", 120, r"^targets\[2\]\.behaviour_params: .*turn_deg.* must be in"),
+    ("targets[2].behaviour_params.wobble", 1.0, r"^targets\[2\]\.behaviour_params: .*unknown key 'wobble'"),
+    ("targets[0].waypoints", [[1000, 1000]], r"^targets\[0\]\.waypoints: only allowed for behaviours"),
 ]
 
 

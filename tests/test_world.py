@@ -124,6 +124,13 @@ def test_energy_matches_power_times_time() -> None:
     _run_straight(w, 60)
     expected = float(brake_power(VIKNES_830, 5.0, 0.0)) * 60.0 * 1e-6
     assert w.energy_mj == pytest.approx(expected, rel=1e-12)
+    # With rudder and speed changes: rectangle rule on the end-of-step state, as EnergyMeter.update.
+    w = World(_open_water(), np.random.default_rng(0))
+    total = 0.0
+    for k in range(80):
+        w.step(0.3 * math.sin(0.1 * k), 3.0 + 0.05 * k)
+        total += float(brake_power(VIKNES_830, w.fleet.speed[0], w.fleet.rudder[0])) * 1.0
+    assert w.energy_mj == pytest.approx(total * 1e-6, rel=1e-12)
 
 
 def test_grounding_and_out_of_area_steps() -> None:
@@ -261,3 +268,62 @@ def test_trajectory_recording_and_record_off() -> None:
         w.trajectory()
     with pytest.raises(ValueError, match="collision_margin"):
         WorldConfig(collision_margin=-1.0)
+
+
+# ----------------------------------------------------------------------------- rollout + CLI
+from sb3_colregs.world.rollout import goal_seeking_controller, plot_rollout, rollout  # noqa: E402
+
+
+def test_rollout_reaches_goal_at_hand_step() -> None:
+    # Straight at the goal 1000 m ahead at 5 m/s, goal radius 50 m: 1000 - 5 t <= 50 first at t = 190 s.
+    spec = _open_water(goal=(2000.0, 5000.0))
+    world = World(spec, np.random.default_rng(0))
+    res = rollout(world, goal_seeking_controller(world), max_steps=1000)
+    assert res.outcome == "goal" and res.steps == 190
+    assert res.events == [{"time": 190.0, "step": 190, "kind": "goal", "target": None}]
+    assert res.trajectory.n_steps == 191
+    assert res.compliance.n_encounters == 0 and res.compliance.compliance_rate is None
+    with pytest.raises(ValueError, match="rng"):
+        rollout(spec, goal_seeking_controller(world))
+
+
+def test_rollout_limits() -> None:
+    spec = _open_water(time_limit=30.0)
+    res = rollout(spec, lambda w: (0.0, 5.0), rng=np.random.default_rng(0))
+    assert res.outcome == "time_limit" and res.steps == 30
+    res = rollout(_open_water(), lambda w: (0.0, 5.0), max_steps=12, rng=np.random.default_rng(0))
+    assert res.outcome == "max_steps" and res.steps == 12
+
+
+def test_rollout_collision_scoring_and_plot(tmp_path) -> None:
+    import json
+
+    import matplotlib.image as mpimg
+
+    spec = generate("crossing", np.random.default_rng(0), jitter=False)
+    res = rollout(spec, lambda w: (0.0, 5.0), rng=np.random.default_rng(0))
+    # Exact collision course with the head-on target (DCPA 0 at 640 s): hit when 6400 - 10 t < L.
+    assert res.outcome == "collision" and res.steps == math.floor((6400.0 - L) / 10.0) + 1
+    assert res.events[-1]["kind"] == "collision" and res.events[-1]["target"] == "head_on"
+    assert res.roles[0] == [Encounter.HEAD_ON]
+    assert res.compliance.n_encounters >= 1
+    assert any(e.target == 1 and not e.compliant and "safety" in e.failed_rules for e in res.compliance.encounters)
+    json.dumps(res.summary())
+    png = plot_rollout(res, tmp_path / "r.png")
+    img = mpimg.imread(png)
+    assert img.ndim == 3 and img.shape[0] > 300 and img.shape[1] > 300
+
+
+def test_cli_writes_outputs(tmp_path, capsys) -> None:
+    import json
+
+    from sb3_colregs.rollout import main
+
+    out = tmp_path / "demo"
+    assert main(["--scenario", "imazu", "--opt", "case=1", "--seed", "0", "--out", str(out), "--max-steps", "50"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["scenario"] == "imazu-1" and summary["steps"] == 50 and summary["outcome"] == "max_steps"
+    assert (out / "imazu-1_seed0.png").stat().st_size > 10_000
+    reloaded = ScenarioSpec.load(out / "scenario.yaml")
+    assert reloaded.targets[0].position == pytest.approx((9000.0, 5000.0))
+    assert "imazu-1" in capsys.readouterr().out

@@ -57,9 +57,10 @@ import shapely
 from shapely.geometry import Polygon
 
 from sb3_colregs.units import KNOT, wrap_to_pi
+from sb3_colregs.world.traffic import KINDS, BehaviourSpec
 
 #: Target behaviours understood by :class:`sb3_colregs.world.traffic.Traffic`.
-BEHAVIOURS: tuple[str, ...] = ("constant", "waypoints", "give_way", "erratic")
+BEHAVIOURS: tuple[str, ...] = KINDS
 #: Largest chart grid accepted (cells); a 10 km area at 5 m is 4e6 cells.
 MAX_GRID_CELLS: int = 16_000_000
 DEFAULT_AREA: tuple[float, float, float, float] = (0.0, 10000.0, 0.0, 10000.0)
@@ -173,7 +174,9 @@ class TargetSpec:
     :param speed: initial speed through water in m/s (>= 0).
     :param behaviour: one of :data:`BEHAVIOURS`.
     :param waypoints: (north, east) route for "waypoints" (required there, optional otherwise).
-    :param behaviour_params: behaviour parameters (see ``sb3_colregs.world.traffic``), numbers only.
+    :param behaviour_params: behaviour parameters, numbers only; names and ranges are those of
+        :class:`sb3_colregs.world.traffic.BehaviourSpec` (e.g. ``turn_deg`` for ``give_way``,
+        ``mean_interval`` for ``erratic``; angles in rad or with the suffix ``_deg``).
     """
 
     name: str
@@ -196,9 +199,21 @@ class TargetSpec:
         self.behaviour = _choice("behaviour", self.behaviour, BEHAVIOURS)
         if self.waypoints is not None:
             self.waypoints = _points("waypoints", self.waypoints, 1)
+            if self.behaviour not in ("waypoints", "give_way"):
+                raise ValueError(
+                    f"waypoints: only allowed for behaviours 'waypoints' and 'give_way', not {self.behaviour!r}"
+                )
         elif self.behaviour == "waypoints":
             raise ValueError("waypoints: required (>= 1 point) for behaviour 'waypoints'")
         self.behaviour_params = _params("behaviour_params", self.behaviour_params)
+        try:  # the traffic module owns the parameter names and ranges of each behaviour
+            self.behaviour_spec()
+        except ValueError as exc:
+            raise ValueError(f"behaviour_params: {exc}") from None
+
+    def behaviour_spec(self) -> BehaviourSpec:
+        """The :class:`~sb3_colregs.world.traffic.BehaviourSpec` of this target."""
+        return BehaviourSpec(kind=self.behaviour, waypoints=self.waypoints, params=dict(self.behaviour_params))
 
     @property
     def position(self) -> Point:

@@ -18,6 +18,11 @@ The k tokens go through a temporal encoder (:mod:`sb3_colregs.nn.temporal`: Tran
 LSTM / GRU / flattened-MLP for the paper's Table 9 ablation), then a linear + ReLU head gives the
 ``features_dim`` vector SB3's actor/critic heads consume. Batch and time are folded together for
 the per-frame part (B·k graphs at once). Works on any device (nothing is created on a fixed one).
+
+Cost shortcuts, all exact (tests compare them with the full computation): vessel slots after the
+last real vessel of the batch are dropped; the last GAT layer updates only the own ship's row and
+the last Transformer layer only the newest token, because nothing else is read out. With
+``record_attention`` on, everything is computed in full so that complete attention maps exist.
 """
 
 from __future__ import annotations
@@ -122,6 +127,9 @@ class TEFeaturesExtractor(BaseFeaturesExtractor):
             ("ffn", ffn), ("n_heads", n_heads), ("rule_dim", rule_dim), ("ego_dim", ego_dim),
         ):  # fmt: skip
             _check_int(name, value)
+        for name, flag in (("use_gnn", use_gnn), ("gat_edge_values", gat_edge_values)):
+            if not isinstance(flag, bool):
+                raise ValueError(f"{name} must be a bool, got {flag!r}")
         if encoder not in ENCODERS:
             raise ValueError(f"encoder must be one of {ENCODERS}, got {encoder!r}")
         if nognn_aggregation not in _NOGNN_AGGREGATIONS:

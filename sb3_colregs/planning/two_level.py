@@ -5,20 +5,39 @@ runs through the changed cells: a change close to the goal or a large blockage i
 tree, and repairing it (first raising, then lowering each affected ``g``) costs more than searching afresh. Small
 changes far from the goal touch a small "shadow" and are repaired far faster than a new search.
 
-The switch (defaults below) comes from ``python benchmarks/bench_planner.py --sweep`` (400×400 8-connected
-island chart, seed 0, blob of radius r on the current path at a point whose goal distance is the fraction ρ of
-the start's goal distance; each entry the minimum of 3 runs, in ms, incremental / fresh; fresh = reset + plan):
+The switch (defaults of :class:`TwoLevelConfig`) comes from ``python benchmarks/bench_planner.py --sweep``:
+400×400 8-connected island chart (seed 0), start (12, 15), goal (385, 330), a blob of radius r (changed cells in
+brackets) blocked on the current path at points whose octile goal distance is the fraction ρ of the start's;
+mean over 3 path points of the best of 2 runs, ms, incremental repair / fresh search (reset + plan) on a busy
+2-core machine (noisy; a repeat run gave the same pattern):
 
-{SWEEP_TABLE}
+====  ===========  ===========  ===========  ===========  ===========
+ ρ     r=1 (5)      r=3 (29)     r=5 (81)     r=8 (197)    r=12 (441)
+====  ===========  ===========  ===========  ===========  ===========
+0.05  442 / 98     529 / 100    569 / 110    506 / 59     417 / 69
+0.10  368 / 88     480 / 102    429 / 105    1013 / 234   1253 / 273
+0.20  767 / 134    620 / 135    586 / 149    728 / 204    735 / 224
+0.30  205 / 101    216 / 108    162 / 121    133 / 89     142 / 89
+0.40  128 / 92     280 / 96     331 / 110    365 / 108    436 / 105
+0.50  26 / 68      25 / 41      39 / 46      110 / 52     186 / 85
+0.70  6.6 / 67     31 / 77      46 / 98      67 / 78      83 / 94
+0.90  0.9 / 78     1.5 / 66     2.9 / 71     12 / 79      14 / 96
+====  ===========  ===========  ===========  ===========  ===========
 
-Rule: replan fresh when more than ``max_incremental_cells`` cells changed (repair grows with the blob while a
-fresh search does not), or when the nearest changed cell is within ``near_goal_fraction`` × (octile distance
-start → goal) of the goal; otherwise repair incrementally. Changed cells are those whose cost actually differs.
+Larger blobs: ρ = 0.8: 441 cells 57 / 96, 1257 cells 83 / 78, 2821 cells 141 / 122; ρ = 0.9: 1257 cells 13 / 45,
+2821 cells 239 / 256. So below ρ ≈ 0.45 a fresh search always wins (the repair re-expands most of the tree, each
+vertex twice, 2-7× slower); for 0.45 ≤ ρ < 0.8 repair wins up to ~100-200 changed cells; from ρ ≈ 0.8 on it
+wins up to ~1200 cells.
+
+Rule: with ρ = (octile distance of the changed cell nearest to the goal) / (octile distance start → goal), replan
+fresh when ρ < ``near_goal_fraction`` (0.45), or when more than ``max_incremental_cells`` (150) cells changed
+and ρ < ``far_fraction`` (0.8), or when more than ``far_max_incremental_cells`` (1200) changed; otherwise
+repair incrementally. Changed cells are those whose cost actually differs. The crossover depends on the chart;
+re-run the sweep (``--seed``) for other maps.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -32,21 +51,32 @@ Cell = tuple[int, int]
 
 @dataclass
 class TwoLevelConfig:
-    """Switch between incremental repair and a fresh search.
+    """Switch between incremental repair and a fresh search (measured defaults, module docstring).
 
-    :param max_incremental_cells: more changed cells than this in one update → fresh search (≥ 0).
-    :param near_goal_fraction: a changed cell closer to the goal than this fraction of the start's octile goal
-        distance → fresh search, in [0, 1].
+    :param near_goal_fraction: ρ below this → fresh search, in [0, 1].
+    :param max_incremental_cells: more changed cells than this with ρ < ``far_fraction`` → fresh search (≥ 0).
+    :param far_fraction: from this ρ on, ``far_max_incremental_cells`` applies instead, in [near_goal_fraction, 1].
+    :param far_max_incremental_cells: more changed cells than this → fresh search (≥ max_incremental_cells).
     """
 
-    max_incremental_cells: int = 200
-    near_goal_fraction: float = 0.2
+    near_goal_fraction: float = 0.45
+    max_incremental_cells: int = 150
+    far_fraction: float = 0.8
+    far_max_incremental_cells: int = 1200
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.max_incremental_cells, int | np.integer) and self.max_incremental_cells >= 0):
-            raise ValueError(f"max_incremental_cells must be an integer >= 0, got {self.max_incremental_cells!r}")
         if not (0.0 <= self.near_goal_fraction <= 1.0):
             raise ValueError(f"near_goal_fraction must be in [0, 1], got {self.near_goal_fraction!r}")
+        for name in ("max_incremental_cells", "far_max_incremental_cells"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 0:
+                raise ValueError(f"{name} must be an integer >= 0, got {value!r}")
+        if not (self.near_goal_fraction <= self.far_fraction <= 1.0):
+            raise ValueError(f"far_fraction must be in [near_goal_fraction, 1] = [{self.near_goal_fraction}, 1], "
+                             f"got {self.far_fraction!r}")
+        if self.far_max_incremental_cells < self.max_incremental_cells:
+            raise ValueError(f"far_max_incremental_cells must be >= max_incremental_cells "
+                             f"({self.max_incremental_cells}), got {self.far_max_incremental_cells!r}")
 
 
 class TwoLevelPlanner:
@@ -128,14 +158,18 @@ class TwoLevelPlanner:
         n_changed = int(changed.sum())
         if n_changed == 0:
             return None
-        if n_changed > self.config.max_incremental_cells:
+        cfg = self.config
+        if n_changed > cfg.far_max_incremental_cells:
             return "fresh"
         goal = np.asarray(self.goal)
         d = np.abs(cells_arr[changed] - goal)
         d_goal = float((d.max(axis=1) + (SQRT2 - 1.0) * d.min(axis=1)).min())
         ds = np.abs(np.asarray(self.start) - goal)
         remaining = float(ds.max() + (SQRT2 - 1.0) * ds.min())
-        if d_goal < self.config.near_goal_fraction * remaining or math.isclose(remaining, 0.0):
+        if remaining == 0.0:
+            return "fresh"
+        rho = d_goal / remaining
+        if rho < cfg.near_goal_fraction or (rho < cfg.far_fraction and n_changed > cfg.max_incremental_cells):
             return "fresh"
         return "incremental"
 

@@ -56,7 +56,9 @@ class AutopilotConfig:
             raise ValueError(f"AutopilotConfig.zeta must be in (0, 2], got {self.zeta!r}")
         lo = 0.5 / self.zeta
         if not (isinstance(self.bandwidth, (int, float)) and lo <= self.bandwidth <= 20.0):
-            raise ValueError(f"AutopilotConfig.bandwidth must be in [{lo:g}, 20] (1/(2ζ) .. 20), got {self.bandwidth!r}")
+            raise ValueError(
+                f"AutopilotConfig.bandwidth must be in [1/(2ζ) = {lo:g}, 20], got {self.bandwidth!r}"
+            )
         if self.omega_n is not None and not (
             isinstance(self.omega_n, (int, float)) and math.isfinite(self.omega_n) and self.omega_n > 0.0
         ):

@@ -15,7 +15,7 @@ Discretisation of one step of length h (commands and current held over the step)
    closed form, giving the exact end value and the exact integral ∫y dt (so the mean rudder ū and the
    distance run ∫U dt are exact). T_δ = 0 (pure rate limit) is the limit T → 0, evaluated with
    T = 1e-12 s (error below 1e-12·|e| rad·s); an infinite rate limit is evaluated as 1e12 per s.
-2. *Yaw, exact for the mean rudder.* The transfer function splits into the modes
+2. *Yaw, exact for the mean rudder (ZOH).* The transfer function splits into the modes
    A1/(1 + T1 s) + A2/(1 + T2 s), A1 = K (T1 − T3)/(T1 − T2), A2 = K (T2 − T3)/(T2 − T1). The modes are
    not used directly (they blow up at T1 = T2); the state is (r, y) with y = p1 x1 + p2 x2 − p1 r
    (p_i = 1/T_i, x_i the modal states), and the zero-order-hold solution for the constant input ū is
@@ -24,8 +24,10 @@ Discretisation of one step of length h (commands and current held over the step)
    ∫(r − Kū) dt = T1 T2 (g(h) − g(0)) + (T1 + T2)(d(0) − d(h)), d = r − Kū, g = −r'. Replacing the true
    rudder profile by its mean ū is the only approximation: exact once the rudder is at rest, and
    while it moves at rate s the local error in a mode is ≈ A s h³ / (12 T²) (2e-6 rad/s for the
-   Mariner's T2 mode at full rate, h = 1 s). First-order models (T2 = T3 = 0) are run as the exact
-   pole–zero cancellation T2 = T3 = T1/2, whose second mode is never excited.
+   Mariner's T2 mode at full rate, h = 1 s; ~7e-4 rad/s for the fast Viknes, T = 10 s, whose heading
+   after 300 s of random full-rate rudder differs from h = 0.01 s stepping by ~0.5°, Mariner ~0.05°).
+   First-order models (T2 = T3 = 0) are run as the exact pole–zero cancellation T2 = T3 = T1/2,
+   whose second mode is never excited.
 3. *Turn-rate cap.* While on the cap, r = ±r_max and the yaw state is the steady turn at r_max
    (the hydrodynamic saturation that the cap stands for); the vessel leaves the cap at the instant
    the rudder profile passes back through r_max/K (found exactly from the servo solution), and from

@@ -41,10 +41,12 @@ import numpy as np
 from sb3_colregs.colregs.encounters import ColregsConfig, classify
 from sb3_colregs.colregs.tracker import RoleTracker
 from sb3_colregs.envs.scenarios import ScenarioSpec
+from sb3_colregs.world.autopilot import HeadingAutopilot
 from sb3_colregs.world.chart import Chart
 from sb3_colregs.world.current import CurrentField, Vortex
 from sb3_colregs.world.dynamics import VesselBatch
 from sb3_colregs.world.energy import EnergyMeter
+from sb3_colregs.world.traffic import Traffic
 from sb3_colregs.world.trajectory import Trajectory
 from sb3_colregs.world.vessel import get_vessel_class
 
@@ -172,7 +174,7 @@ class World:
             uniform=spec.current.uniform,
             vortices=[Vortex(v.north, v.east, v.circulation, v.core_radius) for v in spec.current.vortices],
         )
-        self.traffic = _make_traffic(spec, rng) if self.n_targets else None
+        self.traffic = _make_traffic(spec, rng, cfg.colregs) if self.n_targets else None
         self.autopilot = _make_autopilot(self.params[1:]) if self.n_targets else None
         self.energy = EnergyMeter(self.params[:1])
         self.tracker = RoleTracker(
@@ -192,7 +194,27 @@ class World:
         self._rudder_cmd = np.zeros(self.n)
         self._speed_cmd = np.zeros(self.n)
         self._r_rearm = cfg.colregs.r_colregs * (1.0 + cfg.colregs.latch_hysteresis)
+        # Shared read-only "nothing happening" arrays (attributes are never written in place).
         self._no_roles = np.zeros(self.n_targets, dtype=np.int8)
+        self._no_roles.setflags(write=False)
+        self._no_collision = np.zeros(self.n_targets, dtype=bool)
+        self._no_collision.setflags(write=False)
+        self._has_land = bool(self.chart.islands)
+        self._goal_n, self._goal_e = float(os_.goal[0]), float(os_.goal[1])
+        p0 = self.params[0]
+        self._energy_coef = (
+            p0.resistance_linear,
+            p0.resistance_quadratic,
+            p0.rudder_drag,
+            1.0 / p0.propulsive_efficiency,
+        )
+        self.land_distance = math.inf
+        self.grounded = False
+        self.ranges = np.zeros(0)
+        self.roles = self._no_roles
+        self.collided = self._no_collision
+        self.collision = False
+        self._pn = self._pe = np.zeros(0)
         self._tracker_idle = False
         self._near = float(self.collision_distance.max(initial=0.0)) + 100.0  # swept test below this range
         self._recorder = _Recorder(self.n, int((spec.time_limit or 3600.0) + 2)) if cfg.record else None
@@ -237,13 +259,19 @@ class World:
         self._prev_pn = self._pn
         self._prev_pe = self._pe
         fleet.step(rudder, speed, self._current_at(), dt)
-        self.energy.update(fleet.speed[:1], fleet.rudder[:1], dt)
+        # Own-ship P·dt in plain floats: the formula of energy.brake_power (tested equal), ~1 µs instead of
+        # ~10 µs for EnergyMeter.update's array checks on one vessel.
+        u, d = abs(float(fleet.speed[0])), float(fleet.rudder[0])
+        c1, c2, cd, inv_eta = self._energy_coef
+        self.energy.energy_j[0] += (c1 * u + (c2 + cd * d * d) * u * u) * u * inv_eta * dt
+        self.energy.elapsed += dt
         self.time += dt
         self.n_steps += 1
         self._vel0 = None
         self._update(first=False)
 
     def _update(self, first: bool) -> None:
+        """Derived quantities after a step; kept to a few numpy calls per quantity (the hot path)."""
         fleet = self.fleet
         north, east = fleet.north, fleet.east
         if self._vel0 is None:
@@ -251,56 +279,41 @@ class World:
         else:
             vn = fleet.vel_north + self._vel0[:, 0]
             ve = fleet.vel_east + self._vel0[:, 1]
-            cog = np.arctan2(ve, vn)
-            cog = np.where(cog >= math.pi, cog - 2.0 * math.pi, cog)
+            cog = -np.arctan2(0.0 - ve, vn)  # atan2 in [-π, π) as the fleet's cog
             sog = np.hypot(vn, ve)
+        self._vn, self._ve = vn, ve  # views of the fleet state: valid until the next step
+        self._cpa = None
         on, oe = float(north[0]), float(east[0])
         if self.n_targets:
             pn = north[1:] - on
             pe = east[1:] - oe
-            wn = vn[1:] - vn[0]
-            we = ve[1:] - ve[0]
             rng = np.hypot(pn, pe)
-            v2 = wn * wn + we * we
-            pv = pn * wn + pe * we
-            moving = v2 > _EPS_V2
-            safe = np.where(moving, v2, 1.0)
-            self.tcpa = np.where(moving, -pv / safe, 0.0)
-            self.dcpa = np.where(moving, np.abs(pn * we - pe * wn) / np.sqrt(safe), rng)
+            rmin = float(rng.min())
             self.ranges = rng
             self._pn, self._pe = pn, pe
-            swept = rng
-            if not first and rng.min() < self._near:
+            if first or rmin >= self._near:
+                self.min_range = np.minimum(self.min_range, rng)
+                self.collided = self._no_collision
+                self.collision = False
+            else:
                 swept = self._swept_min(pn, pe)
-            self.min_range = np.minimum(self.min_range, swept)
-            self.collided = swept < self.collision_distance
-            self.collision = bool(self.collided.any())
-            if rng.min() > self._r_rearm and self._tracker_idle:
-                # Exactly what the tracker would do: nothing latched, nothing to clear, all beyond re-arm.
-                self.roles = self._no_roles.copy()
+                self.min_range = np.minimum(self.min_range, swept)
+                self.collided = swept < self.collision_distance
+                self.collision = bool(self.collided.any())
+            if rmin > self._r_rearm and self._tracker_idle:
+                # Exactly what the tracker would return: nothing latched or cleared, all beyond re-arm.
+                self.roles = self._no_roles
             else:
                 self.roles = self.tracker.update(
-                    (on, oe),
-                    float(cog[0]),
-                    float(sog[0]),
-                    np.stack((north[1:], east[1:]), axis=-1),
-                    cog[1:],
-                    sog[1:],
+                    (on, oe), float(cog[0]), float(sog[0]), fleet.position[1:], cog[1:], sog[1:]
                 )
-                self._tracker_idle = bool(rng.min() > self._r_rearm)
-        else:
-            self._pn = self._pe = np.zeros(0)
-            self.tcpa = self.dcpa = self.ranges = np.zeros(0)
-            self.collided = np.zeros(0, dtype=bool)
-            self.collision = False
-            self.roles = self._no_roles.copy()
+                self._tracker_idle = rmin > self._r_rearm
         n0, n1, e0, e1 = self._area
         self.out_of_area = not (n0 <= on <= n1 and e0 <= oe <= e1)
-        own = np.array([[on, oe]])
-        self.land_distance = float(self.chart.distance_to_land(own)[0]) if self.chart.islands else math.inf
-        self.grounded = self.land_distance < self.grounding_distance
-        self.goal_distance = math.hypot(self.goal[0] - on, self.goal[1] - oe)
-        self._vn, self._ve = vn, ve
+        if self._has_land:
+            self.land_distance = float(self.chart.distance_to_land(np.array(((on, oe),)))[0])
+            self.grounded = self.land_distance < self.grounding_distance
+        self.goal_distance = math.hypot(self._goal_n - on, self._goal_e - oe)
         if self._recorder is not None:
             self._recorder.append(self.time, north, east, fleet.heading, cog, sog)
 
@@ -309,10 +322,34 @@ class World:
         an, ae = self._prev_pn, self._prev_pe
         dn, de = pn - an, pe - ae
         d2 = dn * dn + de * de
-        s = np.clip(-(an * dn + ae * de) / np.where(d2 > 0.0, d2, 1.0), 0.0, 1.0)
+        s = np.minimum(np.maximum(-(an * dn + ae * de) / np.where(d2 > 0.0, d2, 1.0), 0.0), 1.0)
         return np.hypot(an + s * dn, ae + s * de)
 
     # ------------------------------------------------------------------ read-only views
+    def _cpa_now(self) -> tuple[np.ndarray, np.ndarray]:
+        if self._cpa is None:
+            vn, ve = self._vn, self._ve
+            pn, pe = self._pn, self._pe
+            wn = vn[1:] - vn[0]
+            we = ve[1:] - ve[0]
+            v2 = wn * wn + we * we
+            moving = v2 > _EPS_V2
+            safe = np.where(moving, v2, 1.0)
+            tcpa = np.where(moving, -(pn * wn + pe * we) / safe, 0.0)
+            dcpa = np.where(moving, np.abs(pn * we - pe * wn) / np.sqrt(safe), self.ranges)
+            self._cpa = (dcpa, tcpa)
+        return self._cpa
+
+    @property
+    def dcpa(self) -> np.ndarray:
+        """(m,) DCPA of every target now in m (straight-line prediction, ground velocities)."""
+        return self._cpa_now()[0].copy()
+
+    @property
+    def tcpa(self) -> np.ndarray:
+        """(m,) TCPA of every target now in s (negative: the CPA is past)."""
+        return self._cpa_now()[1].copy()
+
     @property
     def velocity(self) -> np.ndarray:
         """(n, 2) ground velocities (north, east) in m/s, current included (fresh array)."""
@@ -346,9 +383,8 @@ class World:
 
     # ------------------------------------------------------------------ snapshot / restore
     _DERIVED = (
+        "_cpa",
         "ranges",
-        "dcpa",
-        "tcpa",
         "roles",
         "min_range",
         "collided",
@@ -393,16 +429,10 @@ class World:
             setattr(self, k, copy.copy(v))
 
 
-def _make_traffic(spec: ScenarioSpec, rng: np.random.Generator) -> Any:
-    from sb3_colregs.world.traffic import BehaviourSpec, Traffic
+def _make_traffic(spec: ScenarioSpec, rng: np.random.Generator, colregs_config: ColregsConfig) -> Traffic:
 
-    behaviours = [
-        BehaviourSpec(kind=t.behaviour, waypoints=t.waypoints, params=dict(t.behaviour_params)) for t in spec.targets
-    ]
-    return Traffic(behaviours, rng)
+    return Traffic([t.behaviour_spec() for t in spec.targets], rng, colregs_config)
 
 
-def _make_autopilot(params: list[Any]) -> Any:
-    from sb3_colregs.world.autopilot import HeadingAutopilot
-
+def _make_autopilot(params: list[Any]) -> HeadingAutopilot:
     return HeadingAutopilot(params)

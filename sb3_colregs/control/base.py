@@ -1,0 +1,207 @@
+"""The Controller interface of the evaluation harness, the SB3-model controller and the controller factory.
+
+A :class:`Controller` drives a :class:`~sb3_colregs.envs.nav.ColregsNavEnv` (or a wrapper of it): the
+harness calls :meth:`Controller.reset` after every ``env.reset`` and :meth:`Controller.act` once per step,
+and times each ``act`` call (the decision time of the paper's Table 5).
+
+- :class:`SB3Controller` wraps any Stable-Baselines3 model with a deterministic ``predict``: a TE-SAC model
+  trained on the Dict observation, or a plain SAC model trained behind ``FlattenObservation`` (the Dict
+  observation is flattened here, with ``gymnasium.spaces.flatten``, exactly as that wrapper does).
+- :class:`ClassicalController` is the base of the model-based baselines (ORCA, DWA): they read the world,
+  the D* Lite guidance and the own-ship parameters from ``env.unwrapped``, compute a rudder command (rad) and
+  a speed command (m/s), and return ``env.unwrapped.commands_to_action(rudder, speed)``.
+- :func:`load_controller` builds any of them by name.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+
+#: Controller kinds of :func:`load_controller`; the first two need a model file.
+LEARNED_KINDS: tuple[str, ...] = ("tesac", "sac")
+CLASSICAL_KINDS: tuple[str, ...] = ("orca", "dwa")
+KINDS: tuple[str, ...] = LEARNED_KINDS + CLASSICAL_KINDS
+
+
+class Controller(ABC):
+    """Maps the env's state to an action in [-1, 1]²; see the module docstring."""
+
+    #: Short name used in tables and file names.
+    name: str = "controller"
+
+    def reset(self, env: Any) -> None:  # noqa: B027 (optional hook: stateless controllers need nothing)
+        """Called after each ``env.reset``.
+
+        :param env: the environment (possibly wrapped).
+        """
+
+    @abstractmethod
+    def act(self, env: Any, obs: Any) -> np.ndarray:
+        """The action for the current step.
+
+        :param env: the environment (possibly wrapped).
+        :param obs: the last observation returned by the env.
+        :return: (2,) float32 action in [-1, 1].
+        """
+
+
+class ClassicalController(Controller):
+    """Base of the baselines that compute rudder and speed commands from the world and the global route.
+
+    Subclasses implement :meth:`commands`. The cruise speed is the scenario's initial own speed unless
+    ``cruise_speed`` is given.
+
+    :param cruise_speed: preferred speed through water (m/s, > 0) or None for the scenario's.
+    """
+
+    def __init__(self, cruise_speed: float | None = None) -> None:
+        if cruise_speed is not None and not (math.isfinite(cruise_speed) and cruise_speed > 0):
+            raise ValueError(f"cruise_speed: must be a finite number > 0 (m/s) or None, got {cruise_speed!r}")
+        self.cruise_speed_override = cruise_speed
+        self.cruise_speed = 0.0
+
+    def reset(self, env: Any) -> None:
+        u = env.unwrapped
+        world = u.world
+        spec_speed = float(world.spec.own_ship.speed)
+        params = u.own_params
+        if self.cruise_speed_override is not None:
+            self.cruise_speed = float(self.cruise_speed_override)
+        else:
+            self.cruise_speed = spec_speed if spec_speed > 0 else 0.5 * params.U_max
+        self.setup(params, float(u.dt))
+
+    def setup(self, params: Any, dt: float) -> None:  # noqa: B027 (optional hook)
+        """Per-episode preparation from the own ship's parameters (called by :meth:`reset`).
+
+        :param params: own-ship :class:`~sb3_colregs.world.vessel.VesselParams`.
+        :param dt: decision period (s).
+        """
+
+    @abstractmethod
+    def commands(self, world: Any, route: np.ndarray, along_track: float) -> tuple[float, float]:
+        """Rudder command (rad) and speed command through water (m/s) for the world's current state.
+
+        :param world: the :class:`~sb3_colregs.world.world.World` (read only).
+        :param route: (k, 2) the global route (``Coordinator.route``).
+        :param along_track: the own ship's progress along it (m).
+        """
+
+    def act(self, env: Any, obs: Any) -> np.ndarray:
+        u = env.unwrapped
+        rudder, speed = self.commands(u.world, u.coordinator.route, float(u.guidance.along_track))
+        return u.commands_to_action(rudder, speed)
+
+
+def _model_file(path: str | Path) -> Path:
+    """The existing model file for ``path`` (SB3 also accepts the name without ``.zip``)."""
+    p = Path(path)
+    for candidate in (p, p.with_name(p.name + ".zip")):
+        if candidate.is_file():
+            return candidate
+    raise FileNotFoundError(f"model file not found: {str(p)!r} (nor {str(p)!r}.zip)")
+
+
+class SB3Controller(Controller):
+    """Deterministic policy of a Stable-Baselines3 model.
+
+    :param model: an SB3 model (anything with ``predict`` and ``observation_space``).
+    :param env: the env it will drive; its observation space must equal the model's, or flatten to it (a model
+        trained behind ``FlattenObservation``).
+    :param name: name in tables (default the model's class name in lower case).
+    :raises ValueError: the spaces do not match.
+    """
+
+    def __init__(self, model: Any, env: Any, name: str | None = None) -> None:
+        self.model = model
+        self.name = name or type(model).__name__.lower()
+        env_space = env.observation_space
+        model_space = model.observation_space
+        self._env_space = env_space
+        self._flatten = False
+        if _same_space(model_space, env_space):
+            pass
+        elif isinstance(env_space, spaces.Dict) and isinstance(model_space, spaces.Box) and (
+            model_space.shape == spaces.flatten_space(env_space).shape
+        ):
+            self._flatten = True
+        else:
+            raise ValueError(
+                f"{self.name}: the model's observation space {model_space} does not match the env's "
+                f"{env_space} (nor its flattened form {_flat_shape(env_space)}); was it trained on another env "
+                "or another NavConfig (window, max_vessels, n_lookahead, n_sectors)?"
+            )
+        a_model, a_env = model.action_space, env.action_space
+        if getattr(a_model, "shape", None) != getattr(a_env, "shape", None):
+            raise ValueError(f"{self.name}: the model's action space {a_model} does not match the env's {a_env}")
+
+    def act(self, env: Any, obs: Any) -> np.ndarray:
+        if self._flatten:
+            obs = spaces.flatten(self._env_space, obs)
+        action, _ = self.model.predict(obs, deterministic=True)
+        return np.asarray(action, dtype=np.float32).reshape(-1)
+
+
+def _flat_shape(space: spaces.Space) -> Any:
+    try:
+        return spaces.flatten_space(space).shape
+    except (NotImplementedError, TypeError, ValueError):
+        return None
+
+
+def _same_space(a: spaces.Space, b: spaces.Space) -> bool:
+    """Equal spaces, comparing Dict entries by shape (bounds of float boxes may differ in dtype rounding)."""
+    if isinstance(a, spaces.Dict) and isinstance(b, spaces.Dict):
+        return set(a.spaces) == set(b.spaces) and all(_same_space(a[k], b[k]) for k in a.spaces)
+    if isinstance(a, spaces.Box) and isinstance(b, spaces.Box):
+        return a.shape == b.shape
+    return a == b
+
+
+def load_controller(kind: str, model_path: str | Path | None = None, env: Any = None, **kwargs: Any) -> Controller:
+    """Build a controller by name.
+
+    :param kind: ``"tesac"`` (``sb3_colregs.TESAC`` zip), ``"sac"`` (plain SB3 SAC zip, possibly trained on the
+        flattened observation), ``"orca"`` (:class:`~sb3_colregs.control.orca_controller.ORCAController`) or
+        ``"dwa"`` (:class:`~sb3_colregs.control.dwa.DWAController`).
+    :param model_path: the model zip (required for tesac/sac, not allowed for orca/dwa).
+    :param env: the env the controller will drive (required for tesac/sac: the spaces are checked).
+    :param kwargs: configuration passed to the classical controllers (``config=...``).
+    :return: the controller.
+    :raises ValueError: unknown kind, missing or unexpected model path, incompatible model.
+    :raises FileNotFoundError: the model file does not exist.
+    """
+    key = str(kind).lower()
+    if key not in KINDS:
+        raise ValueError(f"unknown controller {kind!r}; choose from {list(KINDS)}")
+    if key in CLASSICAL_KINDS:
+        if model_path is not None:
+            raise ValueError(f"controller {key!r} takes no model file, got {str(model_path)!r}")
+        if key == "orca":
+            from sb3_colregs.control.orca_controller import ORCAController
+
+            return ORCAController(**kwargs)
+        from sb3_colregs.control.dwa import DWAController
+
+        return DWAController(**kwargs)
+    if model_path is None:
+        raise ValueError(f"controller {key!r} needs a model file (--model PATH)")
+    if env is None:
+        raise ValueError(f"controller {key!r} needs the env to check the model's spaces against")
+    path = _model_file(model_path)
+    # buffer_size=1: loading must not allocate the training replay buffer (1e6 windows of the paper preset).
+    if key == "tesac":
+        from sb3_colregs.tesac import TESAC as cls
+    else:
+        from stable_baselines3 import SAC as cls
+    try:
+        model = cls.load(path, device="cpu", buffer_size=1)
+    except Exception as exc:
+        raise ValueError(f"controller {key!r}: could not load {str(path)!r} as a {cls.__name__} model: {exc}") from exc
+    return SB3Controller(model, env, name=key)

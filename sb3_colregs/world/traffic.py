@@ -1,0 +1,350 @@
+"""Target-ship behaviours: heading and speed commands for every target, each step.
+
+:class:`Traffic` owns the behaviour of the targets (fleet rows 1..m; row 0 is the own ship) and
+returns ``(heading_cmd, speed_cmd)`` for them; a :class:`~sb3_colregs.world.autopilot.HeadingAutopilot`
+turns the headings into rudder commands. Behaviours (vectorised over the targets of each kind):
+
+- ``"constant"``: hold a course over ground and a speed through water.
+- ``"waypoints"``: lookahead line-of-sight guidance (Fossen 2011, ch. 12) along the route from the
+  start position through the waypoints, then hold the course of the last leg. A waypoint is reached
+  inside ``acceptance_radius`` or when passed along the leg.
+- ``"give_way"``: a simple COLREGs-abiding target. Its role towards the own ship comes from
+  :func:`sb3_colregs.colregs.classify` with the target as "own" ship and the OS as "target"; when it
+  is the give-way vessel (head-on, crossing with the OS on its starboard side, or overtaking) it
+  alters course to starboard by ``turn`` (default 30°, Rule 8's readily apparent alteration) and
+  holds that course until past and clear (opening, TCPA <= 0, and range > ``clear_range``), then
+  resumes its base course (or its route, if it has waypoints).
+- ``"erratic"``: course and speed set-points change at random times (exponential intervals of mean
+  ``mean_interval``) by uniform amounts (at most ±``course_change`` and ±``speed_change`` about the
+  base speed), and the commanded values move towards them at bounded rates (``turn_rate``,
+  ``accel``). All draws come from the Generator given to :class:`Traffic`.
+
+Courses are over ground: the heading command is ψ + wrap(χ_d − χ) (χ the course over ground), which
+holds χ = χ_d in a steady current. Angles in rad (``*_deg`` variants of the angle parameters are
+accepted in :class:`BehaviourSpec`), distances m, speeds m/s, times s.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from sb3_colregs.colregs import ColregsConfig, Encounter, classify
+from sb3_colregs.world.dynamics import VesselBatch
+
+KINDS: tuple[str, ...] = ("constant", "waypoints", "give_way", "erratic")
+
+_ROUTE = ("lookahead", "acceptance_radius")
+_ALLOWED: dict[str, tuple[str, ...]] = {
+    "constant": ("course", "speed"),
+    "waypoints": ("speed", *_ROUTE),
+    "give_way": ("course", "speed", "turn", "clear_range", *_ROUTE),
+    "erratic": ("course", "speed", "mean_interval", "course_change", "speed_change", "turn_rate", "accel"),
+}
+_ANGLES = ("course", "turn", "course_change", "turn_rate")
+# (lower, upper, lower inclusive) per parameter
+_RANGES: dict[str, tuple[float, float, bool]] = {
+    "course": (-math.inf, math.inf, True),
+    "speed": (0.0, math.inf, True),
+    "lookahead": (0.0, math.inf, False),
+    "acceptance_radius": (0.0, math.inf, False),
+    "turn": (0.0, math.pi / 2, False),
+    "clear_range": (0.0, math.inf, False),
+    "mean_interval": (0.0, math.inf, False),
+    "course_change": (0.0, math.pi, False),
+    "speed_change": (0.0, math.inf, True),
+    "turn_rate": (0.0, math.inf, False),
+    "accel": (0.0, math.inf, False),
+}
+_GIVE_WAY_CODES = (int(Encounter.HEAD_ON), int(Encounter.CROSSING_GIVE_WAY), int(Encounter.OVERTAKING_GIVE_WAY))
+
+
+def _wrap(a: np.ndarray) -> np.ndarray:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@dataclass(frozen=True)
+class BehaviourSpec:
+    """The behaviour of one target.
+
+    :param kind: one of :data:`KINDS`.
+    :param waypoints: (K, 2) route (north, east) in m, K >= 1; required for ``"waypoints"``, optional
+        for ``"give_way"`` (its route when not avoiding), not allowed otherwise.
+    :param params: behaviour parameters (numbers). ``constant``: course (default: the course over
+        ground at the first call), speed (default: the speed then). ``waypoints``: speed, lookahead
+        (default 2 × the vessel's turning radius U_ref/r_max, at least 2 L), acceptance_radius
+        (default the turning radius, at least 2 L). ``give_way``: course, speed, turn (default 30°,
+        in (0, 90°]), clear_range (default the classification's d_risk), lookahead,
+        acceptance_radius. ``erratic``: course, speed, mean_interval (default 120 s),
+        course_change (default 45°, in (0, 180°]), speed_change (default 30 % of the base speed),
+        turn_rate (default half the vessel's r_max), accel (default half its accel_max). Angles in
+        rad, or in degrees with the suffix ``_deg`` (e.g. ``turn_deg``).
+    """
+
+    kind: str
+    waypoints: Any = None
+    params: dict[str, float] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise ValueError(f"BehaviourSpec.kind must be one of {KINDS}, got {self.kind!r}")
+        if self.waypoints is not None:
+            if self.kind not in ("waypoints", "give_way"):
+                raise ValueError(f"BehaviourSpec.waypoints is only allowed for 'waypoints' and 'give_way', "
+                                 f"not {self.kind!r}")
+            wp = np.array(self.waypoints, dtype=np.float64)
+            if wp.ndim != 2 or wp.shape[1] != 2 or wp.shape[0] < 1 or not np.isfinite(wp).all():
+                raise ValueError(f"BehaviourSpec.waypoints must be a finite (K >= 1, 2) array, got shape {wp.shape}")
+            wp.setflags(write=False)
+            object.__setattr__(self, "waypoints", wp)
+        elif self.kind == "waypoints":
+            raise ValueError("BehaviourSpec.waypoints is required for kind 'waypoints'")
+        if not isinstance(self.params, dict):
+            raise ValueError(f"BehaviourSpec.params must be a dict, got {type(self.params).__name__}")
+        allowed = _ALLOWED[self.kind]
+        resolved: dict[str, float] = {}
+        for key, value in self.params.items():
+            name = key[:-4] if isinstance(key, str) and key.endswith("_deg") and key[:-4] in _ANGLES else key
+            if name not in allowed:
+                extra = [a + "_deg" for a in allowed if a in _ANGLES]
+                raise ValueError(f"BehaviourSpec.params: unknown key {key!r} for kind {self.kind!r}; allowed: "
+                                 f"{sorted(allowed + tuple(extra))}")
+            if name in resolved:
+                raise ValueError(f"BehaviourSpec.params: {name!r} given twice (rad and degrees)")
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ValueError(f"BehaviourSpec.params[{key!r}] must be a finite number, got {value!r}")
+            v = math.radians(value) if name != key else float(value)
+            lo, hi, incl = _RANGES[name]
+            if not ((v >= lo if incl else v > lo) and v <= hi):
+                lo_s = "[" if incl else "("
+                raise ValueError(f"BehaviourSpec.params[{key!r}] must be in {lo_s}{lo:g}, {hi:g}] (rad for "
+                                 f"angles), got {value!r}")
+            resolved[name] = v
+        object.__setattr__(self, "_resolved", resolved)
+
+    def get(self, name: str, default: float) -> float:
+        """A parameter in SI units (angles in rad), or ``default``."""
+        return self._resolved.get(name, default)  # type: ignore[attr-defined]
+
+
+class _Route:
+    """Lookahead-LOS guidance along polyline routes for a group of targets (vectorised)."""
+
+    def __init__(self, starts: np.ndarray, routes: list[np.ndarray], lookahead: np.ndarray, radius: np.ndarray):
+        k_max = max(len(r) for r in routes) + 1
+        pts = np.empty((len(routes), k_max, 2))
+        for i, (s, r) in enumerate(zip(starts, routes)):
+            full = np.vstack([s[None, :], r])
+            pts[i, : len(full)] = full
+            pts[i, len(full):] = full[-1]
+        self.points = pts
+        self.last = np.array([len(r) for r in routes])  # index of the final point
+        self.seg = np.zeros(len(routes), dtype=np.intp)  # current leg: points[seg] -> points[seg + 1]
+        self.lookahead = lookahead
+        self.radius = radius
+        d = np.diff(pts, axis=1)
+        self.leg_course = np.arctan2(d[..., 1], d[..., 0])
+        self.leg_length = np.hypot(d[..., 0], d[..., 1])
+        # the course of the last leg of positive length, held after the route ends
+        self.final_course = np.array(
+            [self._final(self.leg_course[i, : self.last[i]], self.leg_length[i, : self.last[i]]) for i in
+             range(len(routes))]
+        )
+
+    @staticmethod
+    def _final(course: np.ndarray, length: np.ndarray) -> float:
+        nz = np.flatnonzero(length > 0.0)
+        return float(course[nz[-1]]) if nz.size else math.nan
+
+    def _load_legs(self) -> None:
+        """Cache the current leg of every target (start, end, unit tangent, length)."""
+        rows = np.arange(len(self.seg))
+        s = np.minimum(self.seg, self.leg_course.shape[1] - 1)
+        self._start = self.points[rows, self.seg]
+        self._end = self.points[rows, np.minimum(self.seg + 1, self.points.shape[1] - 1)]
+        chi = self.leg_course[rows, s]
+        self._chi = chi
+        self._cos = np.cos(chi)
+        self._sin = np.sin(chi)
+        self._len = self.leg_length[rows, s]
+        self._active = self.seg < self.last
+        self._done = np.where(np.isnan(self.final_course), np.nan, self.final_course)
+
+    def course(self, pos: np.ndarray, fallback: np.ndarray) -> np.ndarray:
+        """Desired course over ground for each target at ``pos`` (k, 2); advances the legs.
+
+        :param fallback: (k,) course to hold where a route has no leg of positive length.
+        """
+        if not hasattr(self, "_start"):
+            self._load_legs()
+        for _ in range(self.points.shape[1]):  # advance past every waypoint already reached
+            rel = pos - self._start
+            along = rel[:, 0] * self._cos + rel[:, 1] * self._sin
+            to_end = pos - self._end
+            reached = self._active & ((np.hypot(to_end[:, 0], to_end[:, 1]) <= self.radius) | (along >= self._len))
+            if not reached.any():
+                break
+            self.seg = self.seg + reached
+            self._load_legs()
+        cross = rel[:, 1] * self._cos - rel[:, 0] * self._sin  # > 0: starboard of the leg
+        los = self._chi - np.arctan(cross / self.lookahead)
+        done = np.where(np.isnan(self._done), fallback, self._done)
+        return np.where(self._active, los, done)
+
+
+class Traffic:
+    """Behaviours of m targets; see the module docstring.
+
+    :param specs: one :class:`BehaviourSpec` per target (fleet rows 1..m, in order).
+    :param rng: the random generator of the erratic behaviour (the only randomness).
+    :param colregs_config: classification thresholds for the give-way behaviour; default
+        :class:`~sb3_colregs.colregs.ColregsConfig`.
+    """
+
+    def __init__(
+        self, specs: Sequence[BehaviourSpec], rng: np.random.Generator, colregs_config: ColregsConfig | None = None
+    ) -> None:
+        specs = tuple(specs)
+        if not all(isinstance(s, BehaviourSpec) for s in specs):
+            raise ValueError("specs must be BehaviourSpec instances")
+        if not isinstance(rng, np.random.Generator):
+            raise ValueError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+        self.specs = specs
+        self.m = len(specs)
+        self.rng = rng
+        self.colregs_config = colregs_config or ColregsConfig()
+        kinds = np.array([s.kind for s in specs], dtype=object)
+        self._idx = {k: np.flatnonzero(kinds == k) for k in KINDS}
+        self._started = False
+        self._t_last = 0.0
+
+    # ------------------------------------------------------------------ set-up at the first call
+    def _start(self, t: float, fleet: VesselBatch) -> None:
+        if fleet.n != self.m + 1:
+            raise ValueError(f"fleet must have 1 + {self.m} rows (own ship + targets), got {fleet.n}")
+        rows = np.arange(1, self.m + 1)
+        cog = self._course(fleet)[1:]
+        speed = fleet.speed[rows].copy()
+        params = fleet.params[1:]
+        self.base_course = np.array([s.get("course", c) for s, c in zip(self.specs, cog)])
+        self.base_speed = np.array([s.get("speed", u) for s, u in zip(self.specs, speed)])
+        pos = fleet.position[1:]
+
+        def route_defaults(i: int) -> tuple[float, float]:
+            p = params[i]
+            radius = max(p.turning_radius, 2.0 * p.length)
+            return self.specs[i].get("lookahead", 2.0 * radius), self.specs[i].get("acceptance_radius", radius)
+
+        self._routes: dict[str, tuple[np.ndarray, _Route] | None] = {}
+        for kind in ("waypoints", "give_way"):
+            sel = np.array([i for i in self._idx[kind] if self.specs[i].waypoints is not None], dtype=np.intp)
+            if sel.size:
+                la, ra = np.array([route_defaults(i) for i in sel]).T
+                self._routes[kind] = (sel, _Route(pos[sel], [self.specs[i].waypoints for i in sel], la, ra))
+            else:
+                self._routes[kind] = None
+        gw = self._idx["give_way"]
+        self.avoiding = np.zeros(gw.size, dtype=bool)
+        self.avoid_course = np.zeros(gw.size)
+        self._turn = np.array([self.specs[i].get("turn", math.radians(30.0)) for i in gw])
+        self._clear = np.array([self.specs[i].get("clear_range", self.colregs_config.d_risk) for i in gw])
+        er = self._idx["erratic"]
+        sp = [self.specs[i] for i in er]
+        self._interval = np.array([s.get("mean_interval", 120.0) for s in sp])
+        self._dchi = np.array([s.get("course_change", math.radians(45.0)) for s in sp])
+        self._du = np.array([s.get("speed_change", 0.3 * self.base_speed[i]) for s, i in zip(sp, er)])
+        self._rate = np.array([s.get("turn_rate", 0.5 * params[i].r_max) for s, i in zip(sp, er)])
+        self._accel = np.array([s.get("accel", 0.5 * params[i].accel_max) for s, i in zip(sp, er)])
+        self._rate_accel = np.stack([self._rate, self._accel]) if er.size else np.zeros((2, 0))
+        self._u_lim = np.array([(params[i].U_min, params[i].U_max) for i in er]).reshape(-1, 2)
+        self.erratic_goal = np.stack([self.base_course[er], self.base_speed[er]]) if er.size else np.zeros((2, 0))
+        self.erratic_cmd = self.erratic_goal.copy()
+        self.next_change = t + self.rng.exponential(self._interval) if er.size else np.zeros(0)
+        self._t_last = t
+        self._started = True
+
+    @staticmethod
+    def _course(fleet: VesselBatch) -> np.ndarray:
+        """Course over ground, or the heading where the vessel is (nearly) stopped over ground."""
+        return np.where(fleet.sog > 1e-3, fleet.cog, fleet.heading)
+
+    # ------------------------------------------------------------------ commands
+    def commands(self, t: float, fleet: VesselBatch) -> tuple[np.ndarray, np.ndarray]:
+        """Heading and speed commands for the targets at time ``t``.
+
+        :param t: simulation time (s), non-decreasing between calls.
+        :param fleet: the vessels, row 0 the own ship, rows 1..m the targets.
+        :return: (heading_cmd (m,), speed_cmd (m,)) in rad and m/s (fresh arrays).
+        """
+        if not math.isfinite(t):
+            raise ValueError(f"t must be finite, got {t}")
+        if not self._started:
+            self._start(t, fleet)
+        elif t < self._t_last:
+            raise ValueError(f"t must not decrease: {t} after {self._t_last}")
+        dt = t - self._t_last
+        self._t_last = t
+        chi_d = self.base_course.copy()
+        speed = self.base_speed.copy()
+        cog = self._course(fleet)
+        pos = fleet.position
+        wp = self._routes["waypoints"]
+        if wp is not None:
+            sel, route = wp
+            chi_d[sel] = route.course(pos[1 + sel], self.base_course[sel])
+        if self._idx["give_way"].size:
+            chi_d[self._idx["give_way"]] = self._give_way(fleet, pos, cog)
+        er = self._idx["erratic"]
+        if er.size:
+            chi_d[er], speed[er] = self._erratic(t, dt)
+        # ψ + wrap(χ_d − χ), wrapped: one wrap suffices since wrapping is modulo 2π
+        heading_cmd = chi_d - cog[1:]
+        heading_cmd += fleet.heading[1:]
+        return _wrap(heading_cmd), speed
+
+    def _give_way(self, fleet: VesselBatch, pos: np.ndarray, cog: np.ndarray) -> np.ndarray:
+        gw = self._idx["give_way"]
+        base = self.base_course[gw].copy()
+        rt = self._routes["give_way"]
+        if rt is not None:
+            sel, route = rt
+            local = np.searchsorted(gw, sel)
+            base[local] = route.course(pos[1 + sel], base[local])
+        cfg = self.colregs_config
+        rel = pos[0] - pos[1 + gw]  # OS relative to each target
+        rng_ = np.hypot(rel[:, 0], rel[:, 1])
+        vn, ve = fleet.vel_north, fleet.vel_east
+        closing = rel[:, 0] * (vn[0] - vn[1 + gw]) + rel[:, 1] * (ve[0] - ve[1 + gw]) < 0.0  # TCPA > 0
+        # past and clear: opening and beyond clear_range
+        self.avoiding &= closing | (rng_ <= self._clear)
+        for j in np.flatnonzero(~self.avoiding & (rng_ < cfg.r_colregs)):
+            row = 1 + gw[j]
+            code = int(classify(pos[row], cog[row], fleet.sog[row], pos[:1], cog[:1], fleet.sog[:1], cfg)[0])
+            if code in _GIVE_WAY_CODES:
+                self.avoiding[j] = True
+                self.avoid_course[j] = float(_wrap(base[j] + self._turn[j]))
+        return np.where(self.avoiding, self.avoid_course, base)
+
+    def _erratic(self, t: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        er = self._idx["erratic"]
+        change = t >= self.next_change
+        if change.any():
+            i = np.flatnonzero(change)
+            k = i.size
+            goal = self.erratic_goal
+            goal[0, i] = _wrap(goal[0, i] + self._dchi[i] * self.rng.uniform(-1.0, 1.0, k))
+            base_u = self.base_speed[er][i]
+            goal[1, i] = np.clip(base_u + self._du[i] * self.rng.uniform(-1.0, 1.0, k), *self._u_lim[i].T)
+            self.next_change[i] = t + self.rng.exponential(self._interval[i])
+        cmd = self.erratic_cmd
+        if dt > 0.0:
+            step = self._rate_accel * dt
+            delta = self.erratic_goal - cmd
+            delta[0] = _wrap(delta[0])
+            cmd += np.minimum(np.maximum(delta, -step), step)
+            cmd[0] = _wrap(cmd[0])
+        return cmd[0].copy(), cmd[1].copy()
