@@ -9,13 +9,15 @@ default: &default
   preset: cpu
   policy: MultiInputPolicy
   learning_starts: 2000
-  train_freq: 1
+  # One gradient step per 2 env steps: the cpu preset runs ~29 gradient steps/s on 2 cores, the env
+  # ~1,000+ steps/s, so this balances the two (the paper's preset on a GPU can use 1/1).
+  train_freq: 2
   gradient_steps: 1
   prioritized_replay: true
 
 ColregsStatic-v0:
   <<: *default
-  n_timesteps: 150000
+  n_timesteps: 120000
 
 ColregsDynamic-v0:
   <<: *default

@@ -139,7 +139,9 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument("--learning-starts", type=int, default=None)
     p.add_argument("--buffer-size", type=int, default=None)
     p.add_argument("--device", default="auto")
-    p.add_argument("--threads", type=int, default=0, help="torch threads (0 = torch default)")
+    p.add_argument("--threads", type=int, default=1,
+                   help="torch threads (default 1: on a 2-core machine shared with the env, more threads are slower; "
+                        "0 = torch default)")
     p.add_argument("--env-kwargs", default=None, help='JSON dict passed to gymnasium.make, e.g. \'{"case": 5}\'')
     p.add_argument("--progress", action="store_true", help="rich progress bar")
     p.add_argument("-v", "--verbose", type=int, default=1)

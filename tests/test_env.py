@@ -132,10 +132,11 @@ def _compliance_after(spec, rudder, steps):
 def test_head_on_starboard_turn_rewarded_port_turn_penalised():
     # Target 2 km dead ahead, reciprocal course: head-on (Rule 14) from the first step.
     spec = _two_ship(3000.0, 5000.0, 180.0)
-    env, stbd = _compliance_after(spec, 0.5, 40)
+    # Gentle rudder for a few seconds: a course change well inside ±180° (the USV turns up to 15°/s).
+    env, stbd = _compliance_after(spec, 0.1, 6)
     assert env.world.roles[0] == Encounter.HEAD_ON
-    _, port = _compliance_after(spec, -0.5, 40)
-    _, straight = _compliance_after(spec, 0.0, 40)
+    _, port = _compliance_after(spec, -0.1, 6)
+    _, straight = _compliance_after(spec, 0.0, 6)
     assert stbd[-1] > 0.0 and port[-1] < 0.0
     assert straight[-1] == pytest.approx(0.0, abs=1e-3)
     # Starboard course change reward scales with the change: c_gw · Δχ/30° (below the 30° saturation).
@@ -145,11 +146,11 @@ def test_head_on_starboard_turn_rewarded_port_turn_penalised():
 
 
 def test_stand_on_deviation_penalised():
-    # Target crossing from port (west), own ship stand-on (Rule 17): the crossing point 1250 s ahead.
-    spec = _two_ship(1000.0 + 5.0 * 400, 5000.0 - 4.0 * 400, 90.0, ts_speed=4.0)
-    env, kept = _compliance_after(spec, 0.0, 30)
+    # Target crossing from port (west) at 4 m/s, meeting point 300 s ahead: own ship stand-on (Rule 17).
+    spec = _two_ship(1000.0 + 5.0 * 300, 5000.0 - 4.0 * 300, 90.0, ts_speed=4.0)
+    env, kept = _compliance_after(spec, 0.0, 10)
     assert env.world.roles[0] == Encounter.CROSSING_STAND_ON
-    _, turned = _compliance_after(spec, 0.4, 30)
+    _, turned = _compliance_after(spec, 0.1, 10)
     assert kept[-1] == pytest.approx(0.0, abs=1e-3)
     assert turned[-1] < -0.1
 

@@ -113,9 +113,20 @@ def test_static_scenarios_have_a_free_path() -> None:
         for p in (spec.own_ship.start, spec.own_ship.goal):
             assert shapely.distance(land, shapely.Point(p)) >= 300.0 - 1e-6
         assert _oracle_path_exists(spec, clearance=100.0), seed
+        # Islands block the direct course (n_on_route = 2 by default)...
+        assert land.intersects(shapely.LineString([spec.own_ship.start, spec.own_ship.goal]))
         # The own ship starts pointing at the goal.
         dn, de = np.subtract(spec.own_ship.goal, spec.own_ship.start)
         assert spec.own_ship.heading == pytest.approx(math.atan2(de, dn))
+
+
+def test_static_without_route_islands_and_bad_options() -> None:
+    spec = generate("static", np.random.default_rng(0), n_islands=0)
+    assert spec.islands == []
+    with pytest.raises(ValueError, match="n_on_route"):
+        generate("static", np.random.default_rng(0), n_on_route=-1)
+    with pytest.raises(ValueError, match="own_speed"):
+        generate("static", np.random.default_rng(0), own_speed=0.0)
 
 
 def test_water_connected_hand_cases() -> None:

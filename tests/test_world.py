@@ -7,8 +7,22 @@ import math
 import numpy as np
 import pytest
 
+from sb3_colregs.colregs.encounters import ColregsConfig, Encounter
 from sb3_colregs.colregs.geometry import cpa
+from sb3_colregs.colregs.tracker import RoleTracker
+from sb3_colregs.envs.generators import generate
+from sb3_colregs.envs.scenarios import (
+    CurrentSpec,
+    IslandSpec,
+    OwnShipSpec,
+    ScenarioSpec,
+    TargetSpec,
+)
 from sb3_colregs.world.encounter_geometry import place_on_collision_course
+from sb3_colregs.world.energy import brake_power
+from sb3_colregs.world.rollout import goal_seeking_controller, plot_rollout, rollout
+from sb3_colregs.world.vessel import VIKNES_830
+from sb3_colregs.world.world import World, WorldConfig
 
 
 def _brute_force_cpa(p0: np.ndarray, v: np.ndarray, t_max: float, dt: float = 0.01) -> tuple[float, float]:
@@ -77,19 +91,6 @@ def test_collision_course_vectorised_and_errors() -> None:
 
 
 # ----------------------------------------------------------------------------- World
-from sb3_colregs.colregs.encounters import ColregsConfig, Encounter  # noqa: E402
-from sb3_colregs.colregs.tracker import RoleTracker  # noqa: E402
-from sb3_colregs.envs.generators import generate  # noqa: E402
-from sb3_colregs.envs.scenarios import (  # noqa: E402
-    CurrentSpec,
-    IslandSpec,
-    OwnShipSpec,
-    ScenarioSpec,
-    TargetSpec,
-)
-from sb3_colregs.world.energy import brake_power  # noqa: E402
-from sb3_colregs.world.vessel import VIKNES_830  # noqa: E402
-from sb3_colregs.world.world import World, WorldConfig  # noqa: E402
 
 L = VIKNES_830.length
 
@@ -262,6 +263,12 @@ def test_trajectory_recording_and_record_off() -> None:
     np.testing.assert_allclose(traj.time, np.arange(41.0))
     np.testing.assert_array_equal(traj.position[-1], w.fleet.position)
     assert traj.names[0] == "own_ship"
+    # The preallocated buffers grow past a short time limit without losing rows.
+    w = World(_open_water(time_limit=10.0), np.random.default_rng(0))
+    _run_straight(w, 40)
+    traj = w.trajectory()
+    assert traj.n_steps == 41
+    np.testing.assert_allclose(traj.position[:, 0, 0], 1000.0 + 5.0 * np.arange(41.0), atol=1e-9)
     w = World(generate("crossing", np.random.default_rng(0)), np.random.default_rng(0), WorldConfig(record=False))
     _run_straight(w, 5)
     with pytest.raises(RuntimeError, match="record=False"):
@@ -271,7 +278,6 @@ def test_trajectory_recording_and_record_off() -> None:
 
 
 # ----------------------------------------------------------------------------- rollout + CLI
-from sb3_colregs.world.rollout import goal_seeking_controller, plot_rollout, rollout  # noqa: E402
 
 
 def test_rollout_reaches_goal_at_hand_step() -> None:

@@ -77,7 +77,7 @@ class ClassicalController(Controller):
             self.cruise_speed = spec_speed if spec_speed > 0 else 0.5 * params.U_max
         self.setup(params, float(u.dt))
 
-    def setup(self, params: Any, dt: float) -> None:  # noqa: B027 (optional hook)
+    def setup(self, params: Any, dt: float) -> None:
         """Per-episode preparation from the own ship's parameters (called by :meth:`reset`).
 
         :param params: own-ship :class:`~sb3_colregs.world.vessel.VesselParams`.

@@ -158,9 +158,9 @@ class DWAPlanner:
         self.params, self.dt, self.config = params, float(dt), cfg
         t_eq = params.T_equivalent
         self.horizon = float(cfg.horizon) if cfg.horizon is not None else max(60.0, 3.0 * t_eq)
-        self.n_steps = max(1, int(round(self.horizon / cfg.rollout_dt)))
+        self.n_steps = max(1, round(self.horizon / cfg.rollout_dt))
         commit = float(cfg.commit_time) if cfg.commit_time is not None else t_eq
-        self.commit_steps = min(self.n_steps, max(1, int(round(commit / cfg.rollout_dt))))
+        self.commit_steps = min(self.n_steps, max(1, round(commit / cfg.rollout_dt)))
         self.times = cfg.rollout_dt * np.arange(1, self.n_steps + 1)
         self.heading_controller = HeadingController(params)
         self._land_rows = np.arange(cfg.land_stride - 1, self.n_steps, cfg.land_stride)
@@ -183,7 +183,10 @@ class DWAPlanner:
         rud = np.linspace(r_hi, r_lo, cfg.n_rudder) if cfg.n_rudder > 1 else np.array([0.5 * (r_lo + r_hi)])
         extra_r = [v for v in (rudder, 0.0) if r_lo <= v <= r_hi]
         rud = np.unique(np.concatenate([rud, extra_r]))[::-1]
-        spd = np.linspace(u_lo, u_hi, cfg.n_speed) if cfg.n_speed > 1 else np.array([min(max(cruise_speed, u_lo), u_hi)])
+        if cfg.n_speed > 1:
+            spd = np.linspace(u_lo, u_hi, cfg.n_speed)
+        else:
+            spd = np.array([min(max(cruise_speed, u_lo), u_hi)])
         extra_u = [v for v in (cruise_speed, speed) if u_lo <= v <= u_hi]
         spd = np.unique(np.concatenate([spd, extra_u]))
         return np.repeat(rud, spd.size), np.tile(spd, rud.size)

@@ -63,7 +63,8 @@ class ORCAConfig:
         for name, v, low, closed in checks:
             ok = isinstance(v, (int, float)) and math.isfinite(v) and (v >= low if closed else v > low)
             if not ok:
-                raise ValueError(f"ORCAConfig.{name}: must be a finite number {'>=' if closed else '>'} {low}, got {v!r}")
+                op = ">=" if closed else ">"
+                raise ValueError(f"ORCAConfig.{name}: must be a finite number {op} {low}, got {v!r}")
         for name in ("cruise_speed", "rate_time_constant", "heading_time_constant"):
             v = getattr(self, name)
             if v is not None and not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
@@ -88,6 +89,8 @@ class ORCAController(ClassicalController):
         #: The last ORCA ground velocity (north, east) in m/s and the preferred one, for inspection.
         self.last_velocity = np.zeros(2)
         self.last_preferred = np.zeros(2)
+        #: The last heading command (rad).
+        self.last_heading_cmd = 0.0
 
     def setup(self, params, dt: float) -> None:  # type: ignore[no-untyped-def]
         cfg = self.config
@@ -128,6 +131,7 @@ class ORCAController(ClassicalController):
         speed = math.hypot(float(v[0]), float(v[1]))
         psi = float(fleet.heading[0])
         heading_cmd = math.atan2(float(v[1]), float(v[0])) if speed > _STOP else psi
+        self.last_heading_cmd = heading_cmd
         rudder = float(self.heading_controller.rudder(heading_cmd, psi, float(fleet.yaw_rate[0]),
                                                       float(fleet.speed[0])))
         return rudder, float(min(max(speed, p.U_min), p.U_max))

@@ -60,6 +60,8 @@ Area = tuple[float, float, float, float]
 #: Grid cell (m) of the path-existence check.
 CONNECTIVITY_CELL: float = 50.0
 _MAX_TRIES = 200
+_ISLAND_ROUGHNESS = 0.35  # random_islands' default relative radius variation
+_ISLAND_GAP = 200.0  # random_islands' default min_gap between islands (m)
 #: Minimum distance (m) between the straight tracks of the crossing's targets: the head-on and the
 #: overtaking ships share the own ship's track line and pass each other at about their 100 m offset.
 CROSSING_TARGET_SEPARATION: float = 50.0
@@ -237,6 +239,7 @@ def _islands_and_route(
     radius_range: tuple[float, float],
     route_length: tuple[float, float],
     clearance: float,
+    n_on_route: int,
 ) -> tuple[np.ndarray, np.ndarray, list[Polygon]]:
     from sb3_colregs.world.islands import random_islands
 
@@ -244,12 +247,35 @@ def _islands_and_route(
         start, goal = _random_route(rng, area, route_length, margin=300.0)
         k = int(rng.integers(4, 9)) if n_islands is None else n_islands
         keep = max(300.0, 2.0 * clearance)
-        polys = random_islands(
-            rng, area, k, radius_range=radius_range, keep_clear=[(tuple(start), keep), (tuple(goal), keep)]
-        )
+        discs: list[tuple[tuple[float, float], float]] = [(tuple(start), keep), (tuple(goal), keep)]
+        polys: list[Polygon] = []
+        # Islands across the straight route (so that the planner has something to do): each drawn in
+        # a box around a point 30–70 % along the route and kept only if it cuts the straight line.
+        line = LineString([start, goal])
+        half = radius_range[1] * (1.0 + _ISLAND_ROUGHNESS) + 50.0
+        for _ in range(min(n_on_route, k)):
+            for _ in range(50):
+                c = start + rng.uniform(0.3, 0.7) * (goal - start)
+                box = (c[0] - half, c[0] + half, c[1] - half, c[1] + half)
+                try:
+                    got = random_islands(rng, box, 1, radius_range=radius_range, keep_clear=discs, max_tries=20)
+                except ValueError:  # no room next to the islands already there
+                    continue
+                if got[0].intersects(line):
+                    polys += got
+                    discs.append(_bounding_disc(got[0], _ISLAND_GAP))
+                    break
+        polys += random_islands(rng, area, k - len(polys), radius_range=radius_range, keep_clear=discs)
         if water_connected(polys, area, start, goal, clearance):
-            return start, goal, list(polys)
+            return start, goal, polys
     raise GenerationError("could not generate islands with a free path; lower n_islands or radius_range")
+
+
+def _bounding_disc(poly: Polygon, gap: float) -> tuple[tuple[float, float], float]:
+    """A disc covering ``poly`` plus ``gap`` (keep-clear disc for later islands)."""
+    c = np.asarray(poly.centroid.coords[0])
+    r = float(np.max(np.linalg.norm(np.asarray(poly.exterior.coords) - c, axis=1)))
+    return (float(c[0]), float(c[1])), r + gap
 
 
 def static(
@@ -261,6 +287,7 @@ def static(
     own_speed: float = 5.0,
     clearance: float = 100.0,
     vessel_class: str = "viknes830",
+    n_on_route: int = 2,
 ) -> ScenarioSpec:
     """Curriculum stage 1: islands only.
 
@@ -274,6 +301,9 @@ def static(
         :func:`water_connected`; start and goal are at least max(300 m, 2 × clearance) from land
         (``keep_clear`` of ``random_islands``).
     :param vessel_class: own ship class.
+    :param n_on_route: how many of the islands are placed across the straight start–goal line
+        (30–70 % along it, each redrawn up to 50 times until it cuts the line, left out after
+        that), so that the direct course is blocked.
     :return: the scenario; ``time_limit`` = 2 × straight-line time + 300 s.
     """
     area = _area(area)
@@ -282,7 +312,9 @@ def static(
     route_length = _check_range("route_length", route_length, lo=1.0)
     if n_islands is not None and (not isinstance(n_islands, (int, np.integer)) or n_islands < 0):
         raise ValueError(f"n_islands: must be an int >= 0 or None, got {n_islands!r}")
-    start, goal, polys = _islands_and_route(rng, area, n_islands, radius_range, route_length, clearance)
+    if not isinstance(n_on_route, (int, np.integer)) or n_on_route < 0:
+        raise ValueError(f"n_on_route: must be an int >= 0, got {n_on_route!r}")
+    start, goal, polys = _islands_and_route(rng, area, n_islands, radius_range, route_length, clearance, n_on_route)
     dist = float(np.linalg.norm(goal - start))
     return ScenarioSpec(
         name="static",
@@ -307,6 +339,7 @@ def dynamic(
     min_separation: float = 100.0,
     vessel_class: str = "viknes830",
     target_class: str = "viknes830",
+    n_on_route: int = 2,
 ) -> ScenarioSpec:
     """Curriculum stage 2: ``static`` plus neutral vessels on straight tracks.
 
@@ -325,7 +358,7 @@ def dynamic(
     if n_targets is not None and (not isinstance(n_targets, (int, np.integer)) or n_targets < 0):
         raise ValueError(f"n_targets: must be an int >= 0 or None, got {n_targets!r}")
     target_speed = _check_range("target_speed", target_speed)
-    spec = static(rng, area, n_islands, radius_range, route_length, own_speed, clearance, vessel_class)
+    spec = static(rng, area, n_islands, radius_range, route_length, own_speed, clearance, vessel_class, n_on_route)
     area = spec.area
     n = int(rng.integers(2, 6)) if n_targets is None else int(n_targets)
     land = shapely.union_all(spec.island_polygons()) if spec.islands else None

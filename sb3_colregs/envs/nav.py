@@ -265,7 +265,7 @@ class ColregsNavEnv(gym.Env):
             coordinator.plan(world.fleet.position[0], world.goal)
         except UnreachableGoalError as exc:
             raise ValueError(f"scenario {spec.name!r} (seed {seed}): no route from the start to the goal: {exc}") from exc
-        self.world, self.coordinator, self.spec = world, coordinator, spec
+        self.world, self.coordinator, self.scenario_spec = world, coordinator, spec
         route_length = float(coordinator.route_length if hasattr(coordinator, "route_length")
                              else _polyline_length(coordinator.route))
         self.time_limit = spec.time_limit or cfg.time_limit_factor * route_length / cruise + cfg.time_limit_margin
@@ -339,7 +339,7 @@ class ColregsNavEnv(gym.Env):
                 colregs_config=cfg.world.colregs,
             )
             metrics["out_of_area"] = bool(world.out_of_area and not (success or collided))
-            metrics["scenario"] = self.spec.name
+            metrics["scenario"] = self.scenario_spec.name
             metrics["episode_return"] = self._episode_return
             metrics["n_replans"] = len(self.coordinator.replan_log)
             info["episode_metrics"] = metrics
@@ -418,7 +418,7 @@ class ColregsNavEnv(gym.Env):
         return self._renderer.draw(
             area=world.chart.area, islands=list(world.chart.islands), route=self.coordinator.route, goal=world.goal,
             tracks=traj.position, heading=world.fleet.heading, length=world.lengths,
-            title=f"{self.spec.name}  t = {world.time:.0f} s",
+            title=f"{self.scenario_spec.name}  t = {world.time:.0f} s",
         )
 
     def close(self) -> None:

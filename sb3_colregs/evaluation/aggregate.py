@@ -92,7 +92,8 @@ def seed_metrics(records: Sequence[dict[str, Any]]) -> dict[str, float | None]:
     dcpa = _mean(r.get("min_dcpa_m") for r in eps)
     out["min_dcpa_nm"] = None if dcpa is None else dcpa / NM
     out["min_range_m"] = _mean(r.get("min_range_m") for r in eps)
-    calls = [(float(r["decision_ms_mean"]), int(r.get("n_calls") or 0)) for r in eps if _finite(r.get("decision_ms_mean"))]
+    calls = [(float(r["decision_ms_mean"]), int(r.get("n_calls") or 0))
+             for r in eps if _finite(r.get("decision_ms_mean"))]
     total = sum(c for _, c in calls)
     out["decision_ms"] = sum(m * c for m, c in calls) / total if total else None
     out["decision_ms_p95"] = _mean(r.get("decision_ms_p95") for r in eps)

@@ -7,12 +7,14 @@
   16 parallel envs. Table 3 does not give the GAT hidden size or heads: we use 256 and 8 (the
   widths of the rest of the network). Dropout 0 (none is listed; dropout in an RL critic adds
   target noise).
-- ``"cpu"``: sized for 2 CPU cores — d_model 64, 2 layers, 4 heads, FFN 128, GAT hidden/out 64 with
-  4 heads and no edge value term, rule embedding 16, MLP (128, 128), batch 128, 300k steps. The GAT
-  over the B·k = 1280 frame graphs of a batch is ~3/4 of the extractor's time; the edge value term
-  alone costs ~1/3 of it (many tiny batched products) while the rule branch already hands each
-  target's own-ship-relative edge features (DCPA, TCPA, ...) to the fusion layer, so it is dropped
-  here. Measured SAC gradient steps/s are in ``benchmarks/bench_extractor.py``'s output and the README.
+- ``"cpu"``: sized to train on 2 CPU cores in hours — GAT 2 layers of width 32 with 2 heads and no edge
+  value term, Transformer d_model 32, 1 layer, FFN 64, 2 heads, rule embedding 8, ego embedding 16,
+  features 64, MLP (64, 64), batch 64. Measured on the 2-core development machine (loaded, 1 torch
+  thread): 29 SAC gradient steps/s, against 8.5 for a d_model-64/2-layer/batch-128 variant and 0.2 for
+  ``"paper"``; at 2 env steps per gradient step (``hyperparams/tesac.yml``) 100k env steps take under
+  an hour. The GAT over the B·k frame graphs of a batch is most of the extractor's time; the edge value
+  term alone costs ~1/3 of it while the rule branch already hands each target's own-ship-relative edge
+  features (DCPA, TCPA, ...) to the fusion layer, so it is dropped here.
 
 Hyperparameters Table 3 does not list (``train_freq``, ``gradient_steps``, ``learning_starts``) are
 left at SB3's defaults and are not part of the presets.
@@ -57,32 +59,32 @@ PRESETS: dict[str, dict[str, Any]] = {
     },
     "cpu": {
         "features_extractor_kwargs": {
-            "features_dim": 128,
+            "features_dim": 64,
             "encoder": "transformer",
             "use_gnn": True,
             "gat_layers": 2,
-            "gat_hidden": 64,
-            "gat_heads": 4,
-            "gat_out": 64,
+            "gat_hidden": 32,
+            "gat_heads": 2,
+            "gat_out": 32,
             "gat_edge_values": False,
-            "d_model": 64,
-            "n_layers": 2,
-            "ffn": 128,
-            "n_heads": 4,
+            "d_model": 32,
+            "n_layers": 1,
+            "ffn": 64,
+            "n_heads": 2,
             "dropout": 0.0,
-            "rule_dim": 16,
-            "ego_dim": 32,
+            "rule_dim": 8,
+            "ego_dim": 16,
         },
-        "net_arch": [128, 128],
+        "net_arch": [64, 64],
         "sac_kwargs": {
             "learning_rate": 3e-4,
             "gamma": 0.99,
-            "buffer_size": 300_000,  # = n_timesteps: nothing is ever evicted
+            "buffer_size": 300_000,
             "tau": 0.005,
             "ent_coef": "auto_0.2",
-            "batch_size": 128,
+            "batch_size": 64,
         },
-        "n_timesteps": 300_000,
+        "n_timesteps": 150_000,
         "n_envs": 1,
     },
 }

@@ -1,0 +1,215 @@
+"""Evaluate controllers side by side on the same seeded episodes (the paper's Table 5 metrics).
+
+    python -m sb3_colregs.evaluate --controller orca --controller dwa --env ColregsCrossing-v0 \\
+        --episodes 100 --seeds 0 1 2 3 4 --out runs/eval_crossing
+    python -m sb3_colregs.evaluate --controller tesac --model runs/tesac.zip --controller orca \\
+        --env ColregsImazu-v0 --episodes 1 --seeds 0 1 2 --out runs/eval_imazu
+
+Episode ``e`` of seed ``s`` resets the env with the first word of ``numpy.random.SeedSequence([s, e])``
+(``[s, case, e]`` for an Imazu case), so every controller meets the same scenarios. ``--env ColregsImazu-v0``
+runs ``--episodes`` episodes of each of the 22 cases (or ``--cases``) per seed and adds a per-case table.
+``--model`` gives the model zips of the learned controllers (tesac, sac) in their order; alternatively one
+``--model`` per ``--controller`` with ``none`` for orca/dwa.
+
+Outputs in ``--out``: ``episodes.jsonl`` (written as episodes finish), ``results.json``, ``results.csv``,
+``episodes.csv``, ``trajectories.png`` and ``metrics.png``; a table on the terminal. A crashed episode is
+reported with its seed and the run goes on; the summary is written even after a crash or Ctrl-C (exit code 1
+or 130).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import yaml
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+import sb3_colregs  # noqa: F401  (registers the envs)
+from sb3_colregs.control.base import KINDS, LEARNED_KINDS, load_controller
+from sb3_colregs.evaluation.aggregate import aggregate, per_case
+from sb3_colregs.evaluation.outputs import print_tables, write_episodes_csv, write_results_json, write_summary_csv
+from sb3_colregs.evaluation.plots import plot_metrics, plot_trajectories
+from sb3_colregs.evaluation.runner import Job, run_evaluation
+
+IMAZU_ENV = "ColregsImazu-v0"
+_NO_MODEL = ("none", "-", "")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser (exposed for the docs and the tests)."""
+    p = argparse.ArgumentParser(prog="python -m sb3_colregs.evaluate", description=__doc__.split("\n\n")[0],
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--controller", action="append", default=[], metavar="KIND",
+                   help=f"controller to evaluate, repeatable: {', '.join(KINDS)}")
+    p.add_argument("--model", action="append", default=[], metavar="PATH",
+                   help="model zip of each learned controller, in order (or one per --controller, 'none' for orca/dwa)")
+    p.add_argument("--env", default="ColregsCrossing-v0", help="Gymnasium env id (default ColregsCrossing-v0)")
+    p.add_argument("--episodes", type=int, default=10, help="episodes per seed (per case for Imazu), >= 1")
+    p.add_argument("--seeds", type=int, nargs="*", default=[0], help="evaluation seeds (>= 0)")
+    p.add_argument("--cases", type=int, nargs="+", default=None, help=f"Imazu cases (1-22) with --env {IMAZU_ENV}")
+    p.add_argument("--out", type=Path, default=Path("eval_out"), help="output folder")
+    p.add_argument("--opt", action="append", default=[], metavar="KEY=VALUE",
+                   help="env keyword argument (YAML value), repeatable, e.g. --opt dt=1.0")
+    p.add_argument("--samples", type=int, default=3, help="sample episodes per controller in trajectories.png")
+    p.add_argument("--max-steps", type=int, default=100_000, help="per-episode step guard")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--no-plots", action="store_true", help="do not write the PNG plots")
+    return p
+
+
+def _opts(parser: argparse.ArgumentParser, items: Sequence[str]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for item in items:
+        if "=" not in item:
+            parser.error(f"--opt expects KEY=VALUE, got {item!r}")
+        k, v = item.split("=", 1)
+        out[k.strip()] = yaml.safe_load(v)
+    return out
+
+
+def _pair_models(parser: argparse.ArgumentParser, kinds: list[str], models: list[str]) -> list[str | None]:
+    """Model path per controller (module docstring)."""
+    n_learned = sum(k in LEARNED_KINDS for k in kinds)
+    if len(models) == len(kinds) and len(models) != n_learned:
+        paired: list[str | None] = []
+        for k, m in zip(kinds, models):
+            if k in LEARNED_KINDS:
+                if m.lower() in _NO_MODEL:
+                    parser.error(f"controller {k!r} needs a model file, got --model {m!r}")
+                paired.append(m)
+            elif m.lower() not in _NO_MODEL:
+                parser.error(f"controller {k!r} takes no model; give --model none for it, got {m!r}")
+            else:
+                paired.append(None)
+        return paired
+    if len(models) != n_learned:
+        parser.error(f"{len(kinds)} --controller ({n_learned} learned: tesac/sac) but {len(models)} --model; give one "
+                     "--model per learned controller, in order (or one per --controller, 'none' for orca/dwa)")
+    it = iter(models)
+    return [next(it) if k in LEARNED_KINDS else None for k in kinds]
+
+
+def _labels(kinds: list[str], models: list[str | None]) -> list[str]:
+    labels = []
+    for k, m in zip(kinds, models):
+        base = k if kinds.count(k) == 1 else (f"{k}:{Path(m).stem}" if m else k)
+        label, i = base, 2
+        while label in labels:
+            label, i = f"{base}-{i}", i + 1
+        labels.append(label)
+    return labels
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the CLI; returns the exit code (0 ok, 1 some episode crashed, 130 interrupted)."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    kinds = [k.lower() for k in args.controller]
+    if not kinds:
+        parser.error(f"give at least one --controller ({', '.join(KINDS)})")
+    for k in kinds:
+        if k not in KINDS:
+            parser.error(f"unknown controller {k!r}; choose from {', '.join(KINDS)}")
+    if not args.seeds:
+        parser.error("--seeds: the seed list is empty; give at least one seed")
+    if any(s < 0 for s in args.seeds):
+        parser.error(f"--seeds must be >= 0, got {args.seeds}")
+    if len(set(args.seeds)) != len(args.seeds):
+        parser.error(f"--seeds has duplicates: {args.seeds}")
+    if args.episodes < 1:
+        parser.error(f"--episodes must be >= 1, got {args.episodes}")
+    if args.samples < 0 or args.max_steps < 1:
+        parser.error("--samples must be >= 0 and --max-steps >= 1")
+    models = _pair_models(parser, kinds, list(args.model))
+    if args.env not in gym.registry:
+        parser.error(f"unknown env {args.env!r}; registered ColregsNav envs: "
+                     f"{sorted(e for e in gym.registry if e.startswith('Colregs'))}")
+    opts = _opts(parser, args.opt)
+    imazu = args.env == IMAZU_ENV
+    cases: list[int] | None = None
+    if imazu:
+        cases = list(args.cases) if args.cases else list(range(1, 23))
+        bad = [c for c in cases if not 1 <= c <= 22]
+        if bad:
+            parser.error(f"--cases must be in 1..22, got {bad}")
+    elif args.cases:
+        parser.error(f"--cases is only valid with --env {IMAZU_ENV}")
+
+    def make_env(case: int | None) -> Any:
+        return gym.make(args.env, **opts) if case is None else gym.make(args.env, case=case, **opts)
+
+    try:
+        probe = make_env(cases[0] if cases else None)
+    except Exception as exc:
+        parser.error(f"could not build env {args.env!r} with {opts}: {exc}")
+    try:
+        controllers = [load_controller(k, m, probe) for k, m in zip(kinds, models)]
+    except (ValueError, FileNotFoundError) as exc:
+        parser.error(str(exc))
+    finally:
+        probe.close()
+    labels = _labels(kinds, models)
+    for c, label in zip(controllers, labels):
+        c.name = label
+    jobs = [Job(label, c) for label, c in zip(labels, controllers)]
+
+    out: Path = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    jsonl = out / "episodes.jsonl"
+    jsonl.unlink(missing_ok=True)
+    console = Console()
+    total = len(jobs) * len(args.seeds) * args.episodes * (len(cases) if cases else 1)
+    progress = Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                        TimeRemainingColumn(), console=console, disable=args.no_progress)
+
+    with progress:
+        task = progress.add_task("evaluating", total=total)
+
+        def on_episode(r: dict[str, Any]) -> None:
+            progress.update(task, advance=1, description=f"{r['controller']} seed {r['seed']}")
+            if r.get("status") == "error":
+                case = "" if r.get("case") is None else f", case {r['case']}"
+                progress.console.print(f"[red]episode crashed: controller {r['controller']}, seed {r['seed']}, "
+                                       f"episode {r['episode']}{case}, reset seed {r['reset_seed']}: {r['error']}")
+
+        run = run_evaluation(jobs, make_env, args.seeds, args.episodes, cases, jsonl, args.samples, args.max_steps,
+                             on_episode)
+
+    summary = aggregate(run.records)
+    cases_summary = per_case(run.records) if imazu else None
+    settings = {
+        "env": args.env, "env_kwargs": opts, "episodes": args.episodes, "seeds": list(args.seeds), "cases": cases,
+        "controllers": [{"name": j.name, "kind": k, "model": m} for j, k, m in zip(jobs, kinds, models)],
+        "seeding": "reset seed = SeedSequence([seed, episode]) (Imazu: [seed, case, episode]).generate_state(1)[0]",
+        "interrupted": run.interrupted,
+    }
+    command = ["python", "-m", "sb3_colregs.evaluate", *(sys.argv[1:] if argv is None else list(argv))]
+    write_results_json(out / "results.json", command=command, settings=settings, summary=summary,
+                       records=run.records, per_case=cases_summary)
+    write_summary_csv(out / "results.csv", summary)
+    write_episodes_csv(out / "episodes.csv", run.records)
+    if not args.no_plots:
+        try:
+            plot_trajectories(run.samples, out / "trajectories.png")
+            plot_metrics(summary, out / "metrics.png")
+        except Exception as exc:  # a plotting problem must not hide the results
+            console.print(f"[yellow]plots not written: {type(exc).__name__}: {exc}")
+    print_tables(summary, cases_summary, console, title=f"{args.env}: {len(args.seeds)} seeds × {args.episodes} ep.")
+    for f in run.failures:
+        case = "" if f.get("case") is None else f", case {f['case']}"
+        console.print(f"[red]crashed: {f['controller']} seed {f['seed']} episode {f['episode']}{case} "
+                      f"(reset seed {f['reset_seed']}): {f['error']}")
+    console.print(f"results in {out}/ (results.json, results.csv, episodes.csv, episodes.jsonl)")
+    if run.interrupted:
+        return 130
+    return 1 if run.failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
