@@ -65,7 +65,7 @@ def test_window_padding_sliding_and_fresh_arrays():
     env = gym.make("ColregsCrossing-v0").unwrapped
     obs0, _ = env.reset(seed=1)
     k = env.config.window
-    for key, val in obs0.items():
+    for val in obs0.values():
         assert val.shape[0] == k
         for j in range(1, k):  # reset: k copies of the first frame
             np.testing.assert_array_equal(val[j], val[0])
@@ -160,7 +160,7 @@ def test_collision_ends_episode_with_c_coll():
     env = ColregsNavEnv(scenario=spec)
     env.reset(seed=0)
     for _ in range(200):
-        _, reward, term, trunc, info = env.step(np.array([0.0, 0.0]))
+        _, _, term, trunc, info = env.step(np.array([0.0, 0.0]))
         if term or trunc:
             break
     assert term and not trunc
@@ -175,11 +175,13 @@ def test_time_limit_truncates_and_reports_metrics():
     spec = _two_ship(9000.0, 1000.0, 90.0, time_limit=20.0)
     env = ColregsNavEnv(scenario=spec)
     env.reset(seed=0)
-    for i in range(100):
+    n_steps = 0
+    for _ in range(100):
         _, _, term, trunc, info = env.step(np.array([0.0, 1.0]))
+        n_steps += 1
         if term or trunc:
             break
-    assert trunc and not term and i == 19
+    assert trunc and not term and n_steps == 20
     m = info["episode_metrics"]
     assert m["timeout"] and not m["success"]
     # Straight run from rest at 5 m/s accelerating: path length equals the own-ship displacement.
@@ -207,7 +209,7 @@ def test_goal_reached_is_success():
     env = ColregsNavEnv(scenario=spec)
     env.reset(seed=0)
     for _ in range(200):
-        _, reward, term, trunc, info = env.step(np.array([0.0, 0.0]))
+        _, _, term, trunc, info = env.step(np.array([0.0, 0.0]))
         if term or trunc:
             break
     assert term and info["is_success"] and info["episode_metrics"]["success"]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -149,7 +149,7 @@ class ColregsNavEnv(gym.Env):
     * v0: initial release.
     """
 
-    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"], "render_fps": 10}
 
     def __init__(
         self,
@@ -264,7 +264,8 @@ class ColregsNavEnv(gym.Env):
         try:
             coordinator.plan(world.fleet.position[0], world.goal)
         except UnreachableGoalError as exc:
-            raise ValueError(f"scenario {spec.name!r} (seed {seed}): no route from the start to the goal: {exc}") from exc
+            msg = f"scenario {spec.name!r} (seed {seed}): no route from the start to the goal: {exc}"
+            raise ValueError(msg) from exc
         self.world, self.coordinator, self.scenario_spec = world, coordinator, spec
         route_length = float(coordinator.route_length if hasattr(coordinator, "route_length")
                              else _polyline_length(coordinator.route))

@@ -277,7 +277,24 @@ class DStarLite:
         else:
             self._entry[s] = None
 
-    def _compute_shortest_path(self, extra_buckets: int) -> None:
+    def repair(self, max_expansions: int) -> bool:
+        """Run the search repair (ComputeShortestPath) for at most ``max_expansions`` vertex expansions.
+
+        The state stays valid when the budget runs out: a later :meth:`repair` or :meth:`plan` continues it, or
+        :meth:`reset` discards it (this is how :class:`~sb3_colregs.planning.two_level.TwoLevelPlanner` bounds a
+        repair that turns out dearer than a fresh search).
+
+        :param max_expansions: expansion budget (≥ 0).
+        :return: whether the repair finished within the budget.
+        """
+        if max_expansions < 0:
+            raise ValueError(f"max_expansions must be >= 0, got {max_expansions!r}")
+        before = self.stats["expansions"]
+        done = self._compute_shortest_path(extra_buckets=0, max_expansions=max_expansions)
+        self.stats["last_expansions"] = self.stats["expansions"] - before
+        return done
+
+    def _compute_shortest_path(self, extra_buckets: int, max_expansions: int = -1) -> bool:
         """Fig. 4, ComputeShortestPath, with quantised first key components (module docstring).
 
         ``UpdateVertex`` and the successor minimum of line 26' are inlined, and orthogonal and diagonal
@@ -285,6 +302,8 @@ class DStarLite:
 
         :param extra_buckets: with 0, stop as soon as the top key is not below the start's key; with 1, also
             expand every vertex whose quantised first key component is at most one quantum above the start's.
+        :param max_expansions: stop after this many expansions (negative: no limit).
+        :return: False if stopped by ``max_expansions`` before the search was complete.
         """
         cost = self._graph.cost
         width = self._graph.width
@@ -307,6 +326,7 @@ class DStarLite:
         stamp = self._stamp
         tick = self._tick
         expanded = 0
+        done = True
         while heap:
             top = heap[0]
             u = top[2]
@@ -322,6 +342,9 @@ class DStarLite:
                         break
                 elif k1 > ks1 or (k1 == ks1 and top[1] >= g_start):
                     break
+            if expanded == max_expansions:
+                done = False
+                break
             gu = g[u]
             ru = rhs[u]
             mu = gu if gu < ru else ru
@@ -413,6 +436,7 @@ class DStarLite:
                 elif entries[s] is not None:
                     entries[s] = None
         self.stats["expansions"] += expanded
+        return done
 
     def _maybe_compact(self) -> None:
         """Drop stale (lazily deleted) heap entries once they dominate the heap."""
