@@ -373,6 +373,27 @@ def test_two_level_random_sequence_optimal_in_both_modes() -> None:
     assert planner.incremental_replans > 0 and planner.fresh_replans > 0
 
 
+def test_two_level_budget_fallback_restarts_from_scratch() -> None:
+    """A repair that exceeds its expansion budget is abandoned for a search from scratch, still optimal."""
+    from sb3_colregs.planning.two_level import TwoLevelConfig, TwoLevelPlanner
+
+    grid = np.ones((25, 25))
+    start, goal = (1, 1), (23, 20)
+    cells = [(12, c) for c in range(8, 15)]  # on the diagonal route, mid-way, 7 cells
+    for budget, fallbacks in ((1e-9, 1), (10.0, 0), (None, 0)):
+        planner = TwoLevelPlanner(grid, start, goal, config=TwoLevelConfig(near_goal_fraction=0.0,
+                                                                           budget_fraction=budget))
+        planner.plan()
+        planner.update_costs(cells, [np.inf] * len(cells))
+        assert planner.last_mode == "incremental"
+        path, cost = planner.plan()
+        assert planner.budget_fallbacks == fallbacks
+        blocked = grid.copy()
+        blocked[tuple(np.array(cells).T)] = np.inf
+        assert cost == pytest.approx(oracle_cost(blocked, start, goal, 8), rel=1e-9)
+        check_path(path, cost, blocked, start, goal, 8)
+
+
 def test_two_level_config_validation() -> None:
     from sb3_colregs.planning.two_level import TwoLevelConfig
 
@@ -384,3 +405,5 @@ def test_two_level_config_validation() -> None:
         TwoLevelConfig(near_goal_fraction=0.5, far_fraction=0.4)
     with pytest.raises(ValueError, match="far_max_incremental_cells"):
         TwoLevelConfig(max_incremental_cells=10, far_max_incremental_cells=5)
+    with pytest.raises(ValueError, match="budget_fraction"):
+        TwoLevelConfig(budget_fraction=0.0)

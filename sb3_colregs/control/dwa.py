@@ -27,8 +27,11 @@ USV, ``reference/vessels.md``). Each decision step:
    the horizon); ``w_clearance·min(1, c_v/vessel_clearance_cap, c_l/land_clearance_cap)`` with c_v, c_l the
    smallest clearances beyond the rejection distances; ``w_speed·(1 − |U_c − U_cruise|/U_max)``; minus
    ``w_change·|δ_c − δ_prev|/(2 δ_max)``, a small smoothness term against chattering. Defaults: heading 1.0,
-   clearance 1.0, speed 0.3, change 0.05; caps 300 m (vessels; three times the scorer's R_min = 100 m) and
-   100 m (land). Ties go to the starboard-most candidate (COLREGs Rules 8 and 14 prefer turns to starboard).
+   clearance 1.0, speed 1.0, change 0.05; caps 200 m (vessels; twice the scorer's R_min = 100 m) and 100 m
+   (land). With a lighter speed weight (0.3) the DWA prefers to stop dead in front of a head-on ship rather
+   than turn (slowing shortens every rollout and so buys clearance); with 1.0 it slows and turns, keeping a
+   head-on target at ~160 m (``tests/test_dwa.py``). Ties go to the starboard-most candidate (COLREGs Rules 8
+   and 14 prefer turns to starboard).
 
 The rollouts cost about 60 vectorised steps of 400 clones plus one land query: ~10 ms in numpy.
 """
@@ -74,11 +77,11 @@ class DWAConfig:
     rollout_dt: float = 2.0
     w_heading: float = 1.0
     w_clearance: float = 1.0
-    w_speed: float = 0.3
+    w_speed: float = 1.0
     w_change: float = 0.05
     vessel_margin: float = 50.0
     land_margin: float = 10.0
-    vessel_clearance_cap: float = 300.0
+    vessel_clearance_cap: float = 200.0
     land_clearance_cap: float = 100.0
     lookahead: float = 300.0
     land_stride: int = 1

@@ -342,7 +342,7 @@ class ColregsNavEnv(gym.Env):
             metrics["out_of_area"] = bool(world.out_of_area and not (success or collided))
             metrics["scenario"] = self.scenario_spec.name
             metrics["episode_return"] = self._episode_return
-            metrics["n_replans"] = len(self.coordinator.replan_log)
+            metrics["n_replans"] = sum(reason != "initial" for _, reason in self.coordinator.replan_log)
             info["episode_metrics"] = metrics
             info["is_success"] = bool(success)
         return obs, float(reward), terminated, truncated, info

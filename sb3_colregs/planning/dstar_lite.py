@@ -20,7 +20,9 @@ tolerance of interest.
 
 Implementation notes (pure Python, hot loops): flat padded integer indices, per-direction offset tuples, Python
 lists for ``g``/``rhs``/costs, ``heapq`` with lazy deletion (an entry is live iff it is the vertex's current
-entry), local-variable binding and an inlined ``UpdateVertex``.
+entry, stale entries are compacted once they dominate), local-variable binding and an inlined ``UpdateVertex``.
+Path extraction re-uses the tail of the previous path from the first vertex after which nothing changed, so a
+replan while the ship advances walks only the part of the route in front of the change.
 """
 
 from __future__ import annotations

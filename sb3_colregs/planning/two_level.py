@@ -25,15 +25,26 @@ mean over 3 path points of the best of 2 runs, ms, incremental repair / fresh se
 ====  ===========  ===========  ===========  ===========  ===========
 
 Larger blobs: ρ = 0.8: 441 cells 57 / 96, 1257 cells 83 / 78, 2821 cells 141 / 122; ρ = 0.9: 1257 cells 13 / 45,
-2821 cells 239 / 256. So below ρ ≈ 0.45 a fresh search always wins (the repair re-expands most of the tree, each
-vertex twice, 2-7× slower); for 0.45 ≤ ρ < 0.8 repair wins up to ~100-200 changed cells; from ρ ≈ 0.8 on it
-wins up to ~1200 cells.
+2821 cells 239 / 256. The same sweep on the seed-1 chart (a fresh search there expands 53.7k vertices, not 11.7k,
+and costs 250-350 ms) moves the crossover towards the goal: at ρ = 0.05 fresh wins (680-1146 / 204-415), but
+at ρ = 0.1-0.4 small blobs are repaired faster (e.g. ρ = 0.4: 33 / 253 for 5 cells, 68 / 237 for 81 cells)
+and large ones lose (ρ = 0.2: 1354 / 715 for 197 cells). A repair expansion costs 2.5-9× a fresh one (it
+raises, then lowers, and recomputes rhs from all successors), so the break-even is at a repair of ~0.2-0.3×
+the fresh search's expansions (measured pairs, expansion ratio → time ratio: 0.08 → 0.69, 0.17 → 0.87,
+0.23 → 0.44, 0.83 → 2.76, 1.36 → 3.97, 2.27 → 5.18).
 
-Rule: with ρ = (octile distance of the changed cell nearest to the goal) / (octile distance start → goal), replan
-fresh when ρ < ``near_goal_fraction`` (0.45), or when more than ``max_incremental_cells`` (150) cells changed
-and ρ < ``far_fraction`` (0.8), or when more than ``far_max_incremental_cells`` (1200) changed; otherwise
-repair incrementally. Changed cells are those whose cost actually differs. The crossover depends on the chart;
-re-run the sweep (``--seed``) for other maps.
+The crossover thus depends on the chart, and distance alone cannot predict it. Rule:
+
+1. With ρ = (octile distance of the changed cell nearest to the goal) / (octile distance start → goal), search
+   fresh when ρ < ``near_goal_fraction`` (0.15: both charts lose at ρ ≈ 0.05), or when more than
+   ``max_incremental_cells`` (150) cells changed and ρ < ``far_fraction`` (0.8), or when more than
+   ``far_max_incremental_cells`` (1200) changed. Changed cells are those whose cost actually differs.
+2. Otherwise repair incrementally, with a budget of ``budget_fraction`` (0.25) × the expansions of the last
+   search from scratch; a repair that needs more is abandoned (``budget_fallbacks``) and the search restarts
+   from scratch, which bounds a mispredicted repair to 2-3× a fresh search.
+
+Check of the defaults (blobs r = 3 and 8 at ρ = 0.05, 0.2, 0.3, 0.4, 0.5, 0.7, 0.9; sum of 14 replans, ms):
+seed 0: always incremental 3506, always fresh 1551, two-level 1495; seed 1: 3936, 4375, 2215.
 """
 
 from __future__ import annotations
@@ -57,12 +68,15 @@ class TwoLevelConfig:
     :param max_incremental_cells: more changed cells than this with ρ < ``far_fraction`` → fresh search (≥ 0).
     :param far_fraction: from this ρ on, ``far_max_incremental_cells`` applies instead, in [near_goal_fraction, 1].
     :param far_max_incremental_cells: more changed cells than this → fresh search (≥ max_incremental_cells).
+    :param budget_fraction: an incremental repair may expand at most this fraction of the vertices the last
+        search from scratch expanded before it is abandoned for a fresh search (> 0; None: no budget).
     """
 
-    near_goal_fraction: float = 0.45
+    near_goal_fraction: float = 0.15
     max_incremental_cells: int = 150
     far_fraction: float = 0.8
     far_max_incremental_cells: int = 1200
+    budget_fraction: float | None = 0.25
 
     def __post_init__(self) -> None:
         if not (0.0 <= self.near_goal_fraction <= 1.0):
@@ -74,6 +88,8 @@ class TwoLevelConfig:
         if not (self.near_goal_fraction <= self.far_fraction <= 1.0):
             raise ValueError(f"far_fraction must be in [near_goal_fraction, 1] = [{self.near_goal_fraction}, 1], "
                              f"got {self.far_fraction!r}")
+        if self.budget_fraction is not None and not (self.budget_fraction > 0.0):
+            raise ValueError(f"budget_fraction must be > 0 or None, got {self.budget_fraction!r}")
         if self.far_max_incremental_cells < self.max_incremental_cells:
             raise ValueError(f"far_max_incremental_cells must be >= max_incremental_cells "
                              f"({self.max_incremental_cells}), got {self.far_max_incremental_cells!r}")
@@ -108,8 +124,15 @@ class TwoLevelPlanner:
         #: Number of updates repaired incrementally / answered by a fresh search.
         self.incremental_replans = 0
         self.fresh_replans = 0
+        #: Incremental repairs abandoned for a fresh search because they exceeded the expansion budget.
+        self.budget_fallbacks = 0
         #: Branch taken by the last update: "incremental", "fresh" or None (no cell changed).
         self.last_mode: str | None = None
+        # Expansions of the last search from scratch (None until the first plan), and whether the state was
+        # reset (or never searched) since, so that the next plan is a search from scratch.
+        self._fresh_expansions: int | None = None
+        self._from_scratch = True
+        self._repair_pending = False
 
     @property
     def planner(self) -> DStarLite:
@@ -127,8 +150,24 @@ class TwoLevelPlanner:
         return self._planner.goal
 
     def plan(self) -> tuple[list[Cell], float]:
-        """Optimal path and cost, as :meth:`DStarLite.plan`."""
-        return self._planner.plan()
+        """Optimal path and cost, as :meth:`DStarLite.plan`.
+
+        A pending incremental repair gets ``budget_fraction ×`` the expansions of the last search from scratch;
+        if it needs more, the state is reset and the search restarts from scratch (``budget_fallbacks``).
+        """
+        planner = self._planner
+        budget = self.config.budget_fraction
+        if self._repair_pending and budget is not None and self._fresh_expansions is not None:
+            if not planner.repair(int(budget * self._fresh_expansions)):
+                planner.reset()
+                self._from_scratch = True
+                self.budget_fallbacks += 1
+        self._repair_pending = False
+        result = planner.plan()
+        if self._from_scratch:
+            self._fresh_expansions = planner.stats["last_expansions"]
+            self._from_scratch = False
+        return result
 
     def move_start(self, cell: tuple[int, int]) -> None:
         """Move the start, as :meth:`DStarLite.move_start`."""
@@ -186,9 +225,12 @@ class TwoLevelPlanner:
         if mode == "fresh":
             self._planner.graph.set_costs(cells, new_costs)
             self._planner.reset()
+            self._from_scratch = True
+            self._repair_pending = False
             self.fresh_replans += 1
         else:
             self._planner.update_costs(cells, new_costs)
             if mode == "incremental":
                 self.incremental_replans += 1
+                self._repair_pending = not self._from_scratch
         self.last_mode = mode

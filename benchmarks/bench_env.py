@@ -1,0 +1,103 @@
+"""Benchmark of the full ``env.step`` (world, coordinator, EKF radar fixes, reward, observation window, metrics).
+
+    python benchmarks/bench_env.py [--steps 2000] [--repeats 5] [--warmup 200] [--case crossing random20]
+
+Cases: ``crossing`` is ``gymnasium.make("ColregsCrossing-v0")`` (5 vessels, max_vessels 8);
+``random20`` is ``gymnasium.make("ColregsNav-v0", scenario="random", scenario_kwargs={"n_targets": 19},
+max_vessels=21)`` (20 vessels, all observed). The env is used as ``gymnasium.make`` returns it (with its
+default wrappers, as SB3 sees it) unless ``--unwrapped``.
+
+The actions come from a line-of-sight heading controller on the env's guidance (rudder ∝ heading error)
+plus uniform noise from a fixed-seed ``numpy.random.Generator`` (``--noise``), so that episodes last and
+the COLREGs machinery sees realistic encounters; ``--controller random`` uses uniform random actions
+instead. When an episode ends the env is reset; the reset is not part of the step timing (``time.perf_counter``
+around each ``env.step`` only) but is timed and reported separately. Each repeat builds a fresh env (reset seed
+= repeat index), runs ``--warmup`` untimed steps, then ``--steps`` timed steps. Reported: the median (and min)
+over repeats of steps/s, and the median reset time over every reset of the run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import sb3_colregs  # noqa: F401  (registers the envs)
+
+CASES: dict[str, dict[str, Any]] = {
+    "crossing": {"id": "ColregsCrossing-v0"},
+    "random20": {"id": "ColregsNav-v0", "scenario": "random", "scenario_kwargs": {"n_targets": 19}, "max_vessels": 21},
+}
+
+
+def _action(env: gym.Env, rng: np.random.Generator, controller: str, noise: float) -> np.ndarray:
+    """Heading controller on the route guidance (+ noise), or uniform random actions."""
+    if controller == "random":
+        return rng.uniform(-1.0, 1.0, 2).astype(np.float32)
+    g = env.unwrapped.guidance
+    rudder = float(np.clip(g.heading_error / 0.35, -1.0, 1.0))
+    a = np.array([rudder, 0.0]) + rng.uniform(-noise, noise, 2)
+    return np.clip(a, -1.0, 1.0).astype(np.float32)
+
+
+def bench(case: str, steps: int, repeats: int, warmup: int, controller: str, noise: float, unwrapped: bool
+          ) -> tuple[list[float], list[float], int]:
+    """Steps/s per repeat, every reset time (s), and the number of episodes that ended during timing."""
+    kwargs = dict(CASES[case])
+    env_id = kwargs.pop("id")
+    rates: list[float] = []
+    resets: list[float] = []
+    episodes = 0
+    for r in range(repeats):
+        env: gym.Env = gym.make(env_id, **kwargs)
+        if unwrapped:
+            env = env.unwrapped
+        rng = np.random.default_rng(1000 + r)
+        t0 = time.perf_counter()
+        env.reset(seed=r)
+        resets.append(time.perf_counter() - t0)
+        step_time = 0.0
+        for i in range(warmup + steps):
+            a = _action(env, rng, controller, noise)
+            t0 = time.perf_counter()
+            _, _, terminated, truncated, _ = env.step(a)
+            dt = time.perf_counter() - t0
+            if i >= warmup:
+                step_time += dt
+            if terminated or truncated:
+                episodes += i >= warmup
+                t0 = time.perf_counter()
+                env.reset()
+                resets.append(time.perf_counter() - t0)
+        rates.append(steps / step_time)
+        env.close()
+    return rates, resets, episodes
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--case", nargs="+", choices=sorted(CASES), default=["crossing", "random20"])
+    p.add_argument("--steps", type=int, default=2000)
+    p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--warmup", type=int, default=200)
+    p.add_argument("--controller", choices=("heading", "random"), default="heading")
+    p.add_argument("--noise", type=float, default=0.1, help="uniform action noise of the heading controller")
+    p.add_argument("--unwrapped", action="store_true", help="time env.unwrapped.step (no gymnasium wrappers)")
+    args = p.parse_args()
+    print(f"env.step, {args.steps} steps x {args.repeats} repeats after {args.warmup} warm-up steps, "
+          f"controller={args.controller}{' (unwrapped)' if args.unwrapped else ''}")
+    for case in args.case:
+        rates, resets, episodes = bench(case, args.steps, args.repeats, args.warmup, args.controller, args.noise,
+                                        args.unwrapped)
+        med = statistics.median(rates)
+        print(f"  {case:10s} {med:8.0f} steps/s (min {min(rates):6.0f})  {1e6 / med:7.1f} µs/step   "
+              f"reset {1e3 * statistics.median(resets):7.1f} ms (median of {len(resets)}), "
+              f"{episodes} episode ends while timed")
+
+
+if __name__ == "__main__":
+    main()
