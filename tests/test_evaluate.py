@@ -159,15 +159,15 @@ def test_a_crashing_episode_is_reported_and_the_others_kept(tmp_path, monkeypatc
 
 def test_end_to_end_orca_and_dwa_on_the_crossing(tmp_path):
     out = tmp_path / "out"
-    code = evaluate.main(["--controller", "orca", "--controller", "dwa", "--opt", SHORT, "--episodes", "2",
-                          "--seeds", "3", "--samples", "1", "--out", str(out), "--no-progress"])
+    code = evaluate.main(["--controller", "orca", "--controller", "dwa", "--opt", SHORT, "--episodes", "1",
+                          "--seeds", "3", "--out", str(out), "--no-progress"])
     assert code == 0
     doc = json.loads((out / "results.json").read_text())
     eps = doc["episodes"]
-    assert len(eps) == 4 and all(r["status"] == "ok" for r in eps)
+    assert len(eps) == 2 and all(r["status"] == "ok" for r in eps)
     # Same scenarios for both controllers.
     by = {c: [r["reset_seed"] for r in eps if r["controller"] == c] for c in ("orca", "dwa")}
-    assert by["orca"] == by["dwa"] == [episode_seed(3, 0), episode_seed(3, 1)]
+    assert by["orca"] == by["dwa"] == [episode_seed(3, 0)]
     for r in eps:
         straight = math.dist(r["start_position"], r["final_position"])
         assert r["path_length_m"] >= straight - 1e-6

@@ -311,23 +311,18 @@ def _as_complex(xy: np.ndarray) -> np.ndarray:
     return xy.view(np.complex128)[..., 0]
 
 
-def _classify_core(
+def _kinematics(
     own_pos: ArrayLike,
     own_course: ArrayLike,
     own_speed: ArrayLike,
     ts_pos: ArrayLike,
     ts_course: ArrayLike,
     ts_speed: ArrayLike,
-    cfg: ColregsConfig,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Shared body of :func:`classify` and the role tracker.
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Relative position z and relative velocity w (complex north + i·east) of the targets.
 
-    Positions and velocities are handled as complex numbers z = north + i·east: z·conj(w) gives
-    p·v (real part) and −p×v (imaginary part) in one product, and arg z the line-of-sight bearing.
-    Each sector test is a table lookup, which keeps the number of numpy calls (the cost for a few
-    targets) small.
-
-    :return: ``(codes int8, p·v, range)``; p·v ≥ 0 ⇔ TCPA ≤ 0 (not closing).
+    :return: ``(z, w, own_course, own_speed, ts_course, ts_speed)``, the own-ship arrays with a target
+        axis appended when they have leading dimensions.
     """
     tp = np.asarray(ts_pos, dtype=np.float64)
     tc = np.asarray(ts_course, dtype=np.float64)
@@ -345,17 +340,58 @@ def _classify_core(
         u = float(ou)
         z = _as_complex(tp) - np.array(complex(op[0], op[1]))
         w = tu * np.exp(_J * tc) - np.array(complex(u * math.cos(c), u * math.sin(c)))
-    q = z * w.conj()
+    return z, w, oc, ou, tc, tu
+
+
+def _gate(z: np.ndarray, w: np.ndarray, cfg: ColregsConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Risk gate: closing (TCPA > 0 ⇔ p·v < 0, which implies |v| > 0), DCPA = |p×v|/|v| < d_risk, range <
+    r_colregs.
+
+    :return: ``(p·v, range, gate)``.
+    """
+    q = z * w.conj()  # real part p·v, imaginary part −p×v
+    pv = q.real
     r = np.abs(z)
-    # Gate: closing (TCPA > 0 ⇔ p·v < 0, which implies |v| > 0), DCPA = |p×v|/|v| < d_risk, range < r_colregs.
-    gate = (q.real < 0.0) & (np.abs(q.imag) < cfg._d_risk * np.abs(w)) & (r < cfg._r_colregs)
+    gate = (pv < 0.0) & (np.abs(q.imag) < cfg._d_risk * np.abs(w)) & (r < cfg._r_colregs)
+    return pv, r, gate
+
+
+def _codes(
+    z: np.ndarray, oc: np.ndarray, ou: np.ndarray, tc: np.ndarray, tu: np.ndarray, gate: np.ndarray,
+    cfg: ColregsConfig,
+) -> np.ndarray:
+    """Encounter codes from the sectors of β and α, the speed order and the gate (one table lookup)."""
     theta = np.arctan2(z.imag, z.real)
     edges = cfg._edges
     b = edges.searchsorted((theta - oc) % _TWO_PI, "right")
     a = edges.searchsorted((theta - tc + _PI) % _TWO_PI, "right")
     s = _SPEED_EDGES.searchsorted(tu - ou, "right")
     idx = b * _SB + a * _SA + s * _SS + gate
-    return _TABLE[idx], q.real, r
+    return _TABLE[idx]
+
+
+def _classify_core(
+    own_pos: ArrayLike,
+    own_course: ArrayLike,
+    own_speed: ArrayLike,
+    ts_pos: ArrayLike,
+    ts_course: ArrayLike,
+    ts_speed: ArrayLike,
+    cfg: ColregsConfig,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Shared body of :func:`classify` and the offline scorer.
+
+    Positions and velocities are handled as complex numbers z = north + i·east: z·conj(w) gives
+    p·v (real part) and −p×v (imaginary part) in one product, and arg z the line-of-sight bearing.
+    Each sector test is a table lookup, which keeps the number of numpy calls (the cost for a few
+    targets) small. The role tracker calls the three parts itself, so that it can skip the sector
+    lookups on the (most) steps where no unlatched target passes the gate.
+
+    :return: ``(codes int8, p·v, range)``; p·v ≥ 0 ⇔ TCPA ≤ 0 (not closing).
+    """
+    z, w, oc, ou, tc, tu = _kinematics(own_pos, own_course, own_speed, ts_pos, ts_course, ts_speed)
+    pv, r, gate = _gate(z, w, cfg)
+    return _codes(z, oc, ou, tc, tu, gate, cfg), pv, r
 
 
 _DEFAULT = ColregsConfig()

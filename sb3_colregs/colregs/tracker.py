@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from sb3_colregs.colregs.encounters import ColregsConfig, Encounter, _classify_core
+from sb3_colregs.colregs.encounters import ColregsConfig, Encounter, _codes, _gate, _kinematics
 
 __all__ = ["RoleTracker", "latch_intervals"]
 
@@ -104,25 +104,31 @@ class RoleTracker:
         :param ts_speed: (M,) target speeds over ground, m/s.
         :return: (M,) int8 latched codes (a fresh array).
         """
-        codes, pv, rng = _classify_core(own_pos, own_course, own_speed, ts_pos, ts_course, ts_speed, self.config)
+        z, w, oc, ou, tc, tu = _kinematics(own_pos, own_course, own_speed, ts_pos, ts_course, ts_speed)
+        pv, rng, gate = _gate(z, w, self.config)
         roles = self._roles
-        if codes.shape != roles.shape:
-            raise ValueError(f"RoleTracker.update: got {codes.shape[0] if codes.ndim else 1} targets, "
+        if gate.shape != roles.shape:
+            raise ValueError(f"RoleTracker.update: got {gate.shape[0] if gate.ndim else 1} targets, "
                              f"expected {self.n_targets} (call reset(n_targets))")
-        if not self._busy:
+        if self._busy:
+            beyond = rng > self._r_rearm
+            release = (roles != 0) & (((pv >= 0.0) & (rng > self._r_exit)) | beyond)
+            cleared = (self._cleared | release) & ~beyond
+            if release.any():
+                roles = np.where(release, 0, roles).astype(np.int8, copy=False)
+            need = gate & (roles == 0) & ~cleared  # targets that may enter a role now
+        else:
             # Nothing latched and nothing cleared (most steps of an episode): entry is the only transition.
-            self._roles = codes.copy()
-            self._busy = bool(codes.any())
-            return codes
-        beyond = rng > self._r_rearm
-        release = (roles != 0) & (((pv >= 0.0) & (rng > self._r_exit)) | beyond)
-        cleared = (self._cleared | release) & ~beyond
-        roles = np.where(release, 0, roles).astype(np.int8, copy=False)
-        enter = (roles == 0) & ~cleared & (codes != 0)
-        self._roles = np.where(enter, codes, roles).astype(np.int8, copy=False)
+            cleared = self._cleared
+            need = gate
+        # A role can only be entered through the gate, so the sector lookups run only when an armed target
+        # passes it (a few steps per encounter); elsewhere the codes would not change anything.
+        if need.any():
+            roles = np.where(need, _codes(z, oc, ou, tc, tu, gate, self.config), roles)
+        self._roles = roles
         self._cleared = cleared
-        self._busy = bool(self._roles.any() or cleared.any())
-        return self._roles.copy()
+        self._busy = bool(roles.any() or cleared.any())
+        return roles.copy()
 
 
 def latch_intervals(

@@ -193,7 +193,7 @@ class World:
         self._uniform = np.broadcast_to(np.asarray(self.current.uniform, dtype=np.float64), (self.n, 2)).copy()
         self._rudder_cmd = np.zeros(self.n)
         self._speed_cmd = np.zeros(self.n)
-        self._r_rearm = cfg.colregs.r_colregs * (1.0 + cfg.colregs.latch_hysteresis)
+        self._r_idle = cfg.colregs.r_colregs * (1.0 + 1e-9)
         # Shared read-only "nothing happening" arrays (attributes are never written in place).
         self._no_roles = np.zeros(self.n_targets, dtype=np.int8)
         self._no_roles.setflags(write=False)
@@ -215,7 +215,6 @@ class World:
         self.collided = self._no_collision
         self.collision = False
         self._pn = self._pe = np.zeros(0)
-        self._tracker_idle = False
         self._near = float(self.collision_distance.max(initial=0.0)) + 100.0  # swept test below this range
         self._recorder = _Recorder(self.n, int((spec.time_limit or 3600.0) + 2)) if cfg.record else None
         # Before the first step the fleet knows no current: ground velocity = water velocity + current.
@@ -300,14 +299,14 @@ class World:
                 self.min_range = np.minimum(self.min_range, swept)
                 self.collided = swept < self.collision_distance
                 self.collision = bool(self.collided.any())
-            if rmin > self._r_rearm and self._tracker_idle:
-                # Exactly what the tracker would return: nothing latched or cleared, all beyond re-arm.
+            if rmin > self._r_idle and not self.tracker._busy:
+                # Exactly what the tracker would return: nothing latched or cleared, and no target inside the
+                # detection range can pass its gate (the margin covers |z| vs hypot rounding).
                 self.roles = self._no_roles
             else:
                 self.roles = self.tracker.update(
                     (on, oe), float(cog[0]), float(sog[0]), fleet.position[1:], cog[1:], sog[1:]
                 )
-                self._tracker_idle = rmin > self._r_rearm
         n0, n1, e0, e1 = self._area
         self.out_of_area = not (n0 <= on <= n1 and e0 <= oe <= e1)
         if self._has_land:
@@ -398,7 +397,6 @@ class World:
         "_vn",
         "_ve",
         "_vel0",
-        "_tracker_idle",
         "time",
         "n_steps",
     )
