@@ -135,6 +135,9 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument("--eval-episodes", type=int, default=20)
     p.add_argument("--save-freq", type=int, default=50_000, help="checkpoint every N env steps (0 = never)")
     p.add_argument("--curriculum", action="store_true", help="paper Table 4 curriculum (starts at 'static')")
+    p.add_argument("--curriculum-start", type=int, default=1,
+                   help="curriculum phase to start in (1 = static, 2 = dynamic), e.g. after --load")
+    p.add_argument("--load", default=None, help="start from this checkpoint (.zip of the same --algo)")
     p.add_argument("--no-per", action="store_true", help="uniform replay instead of PER (ablation)")
     p.add_argument("--learning-starts", type=int, default=None)
     p.add_argument("--buffer-size", type=int, default=None)
@@ -174,7 +177,11 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     else:
         args.env_kwargs = {}
     if args.curriculum and args.env not in ("ColregsStatic-v0", "ColregsNav-v0"):
-        bad("--curriculum starts at the static stage: use --env ColregsStatic-v0 (or ColregsNav-v0)")
+        bad("--curriculum switches scenarios of ColregsNav: use --env ColregsStatic-v0 (or ColregsNav-v0)")
+    if args.curriculum_start != 1 and not args.curriculum:
+        bad("--curriculum-start needs --curriculum")
+    if args.load is not None and not Path(args.load).is_file():
+        bad(f"--load: file {args.load} does not exist")
     hp_path = Path(args.hyperparams) if args.hyperparams else _default_hyperparams_path(args.algo)
     try:
         args.hp = load_hyperparams(hp_path, args.env)
@@ -273,7 +280,10 @@ def main(argv: Sequence[str] | None = None) -> Path:
     preset_name = model_kwargs.pop("_preset", None)
     env_kwargs = dict(args.env_kwargs)
     if args.curriculum:
-        env_kwargs.setdefault("scenario", PAPER_PHASES[0].scenario)
+        if not 1 <= args.curriculum_start <= len(PAPER_PHASES):
+            n = len(PAPER_PHASES)
+            raise SystemExit(f"error: --curriculum-start must be in 1..{n}, got {args.curriculum_start}")
+        env_kwargs.setdefault("scenario", PAPER_PHASES[args.curriculum_start - 1].scenario)
 
     run_dir = _next_run_dir(Path(args.log_folder) / args.algo, args.env)
     flatten = args.algo == "sac"
@@ -287,10 +297,15 @@ def main(argv: Sequence[str] | None = None) -> Path:
     algo_cls = TESAC if args.algo == "tesac" else SAC
     policy = model_kwargs.pop("policy", "MultiInputPolicy" if args.algo == "tesac" else "MlpPolicy")
     try:
-        model = algo_cls(policy, env, seed=args.seed, device=args.device, verbose=args.verbose, **model_kwargs)
+        if args.load is not None:
+            # Architecture and hyperparameters come from the checkpoint; the replay buffer starts empty.
+            model = algo_cls.load(args.load, env=env, device=args.device, verbose=args.verbose,
+                                  buffer_size=model_kwargs.get("buffer_size", 300_000))
+        else:
+            model = algo_cls(policy, env, seed=args.seed, device=args.device, verbose=args.verbose, **model_kwargs)
     except (TypeError, ValueError) as exc:
         env.close()
-        raise SystemExit(f"error: invalid hyperparameters for {args.algo}: {exc}") from exc
+        raise SystemExit(f"error: invalid hyperparameters or checkpoint for {args.algo}: {exc}") from exc
     model.set_logger(configure(str(run_dir), ["stdout", "csv"] if args.verbose else ["csv"]))
 
     config = {
@@ -304,6 +319,8 @@ def main(argv: Sequence[str] | None = None) -> Path:
         "n_timesteps": n_timesteps,
         "n_envs": n_envs,
         "curriculum": args.curriculum,
+        "curriculum_start": args.curriculum_start,
+        "load": args.load,
         "hyperparams_file": args.hp_path,
         "model_kwargs": {k: (v if isinstance(v, (int, float, str, bool, type(None))) else repr(v))
                          for k, v in model_kwargs.items()},
@@ -322,12 +339,13 @@ def main(argv: Sequence[str] | None = None) -> Path:
     if args.curriculum:
         cur_eval = build_vec_env(args.env, 1, args.seed + 2_000_000, env_kwargs, None, flatten, "dummy")
         cur_freq = max((args.eval_freq or 10_000) // n_envs, 1)
-        callbacks.append(CurriculumCallback(cur_eval, PAPER_PHASES, eval_freq=cur_freq,
+        callbacks.append(CurriculumCallback(cur_eval, PAPER_PHASES[args.curriculum_start - 1:], eval_freq=cur_freq,
                                             n_eval_episodes=args.eval_episodes, log_path=run_dir,
                                             verbose=args.verbose))
 
     start = time.perf_counter()
     try:
+        # A loaded model restarts its step counter: learning_starts refills the (empty) replay buffer first.
         model.learn(n_timesteps, callback=CallbackList(callbacks), progress_bar=args.progress)
     except BaseException:
         model.save(run_dir / "interrupted.zip")

@@ -122,7 +122,7 @@ def test_turns_away_from_a_target_on_a_collision_course():
     ctrl.cruise_speed = 5.0
     ctrl.setup(VIKNES_830, 1.0)
     route = np.array([[1000.0, 5000.0], [9000.0, 5000.0]])
-    first_turn = None
+    first_turn, closest = None, (math.inf, 0.0)
     for _ in range(250):
         rudder, speed = ctrl.commands(world, route, float(world.fleet.north[0]) - 1000.0)
         if first_turn is None and abs(rudder) > math.radians(1.0):
@@ -132,7 +132,12 @@ def test_turns_away_from_a_target_on_a_collision_course():
             assert plan.score[plan.rudder == 0.0].max() < plan.score[plan.index]
         world.step(rudder, speed, 1.0)
         assert not world.collision
+        if world.ranges[0] <= closest[0]:
+            closest = (world.ranges[0], world.fleet.east[0] - world.fleet.east[1])
     assert first_turn is not None and first_turn < 100.0
+    # The geometry is mirror-symmetric, so the side comes from the tie rule: starboard, i.e. the own ship passes
+    # east of the southbound target (port to port, Rule 14).
+    assert closest[1] > 0
     # Rollouts closer than the contact distance + 50 m are rejected; the executed path keeps the scorer's
     # near-miss distance R_nm = 50 m.
     assert world.min_range[0] >= 50.0

@@ -30,10 +30,11 @@ USV, ``reference/vessels.md``). Each decision step:
    clearance 1.0, speed 1.0, change 0.05; caps 200 m (vessels; twice the scorer's R_min = 100 m) and 100 m
    (land). With a lighter speed weight (0.3) the DWA prefers to stop dead in front of a head-on ship rather
    than turn (slowing shortens every rollout and so buys clearance); with 1.0 it slows and turns, keeping a
-   head-on target at ~160 m (``tests/test_dwa.py``). Ties go to the starboard-most candidate (COLREGs Rules 8
-   and 14 prefer turns to starboard).
+   head-on target at 158 m in the head-on case of ``tests/test_dwa.py``. Ties go to the starboard-most
+   candidate (COLREGs Rules 8 and 14 prefer turns to starboard).
 
-The rollouts cost about 60 vectorised steps of 400 clones plus one land query: ~10 ms in numpy.
+The rollouts (2 s steps, so 30 vectorised steps of ~400 clones for the Viknes, plus one land query) take ~10 ms
+per decision in numpy (`benchmarks/bench_controllers.py`).
 """
 
 from __future__ import annotations

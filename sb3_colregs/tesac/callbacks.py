@@ -18,7 +18,7 @@ import json
 import math
 import operator
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -45,6 +45,7 @@ class CurriculumPhase:
     :param metric: evaluation metric of the criterion, one of :data:`METRICS`.
     :param op: comparison, one of ``>``, ``<``, ``>=``, ``<=``.
     :param threshold: the criterion's threshold (rates in [0, 1]).
+    :param scenario_kwargs: options for the scenario generator (e.g. shorter routes).
     """
 
     name: str
@@ -52,6 +53,7 @@ class CurriculumPhase:
     metric: str
     op: str
     threshold: float
+    scenario_kwargs: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.metric not in METRICS:
@@ -155,9 +157,9 @@ class CurriculumCallback(BaseCallback):
 
     def _switch(self, index: int) -> None:
         self.phase_index = index
-        scenario = self.phases[index].scenario
-        self.training_env.env_method("set_scenario", scenario)
-        self.eval_env.env_method("set_scenario", scenario)
+        phase = self.phases[index]
+        self.training_env.env_method("set_scenario", phase.scenario, phase.scenario_kwargs)
+        self.eval_env.env_method("set_scenario", phase.scenario, phase.scenario_kwargs)
 
     def _on_step(self) -> bool:
         if self.n_calls % self.eval_freq != 0:

@@ -90,8 +90,12 @@ class HeadingAutopilot:
         self._scaled = arr([p.speed_scaling for p in params], dtype=bool)
         self._any_scaled = bool(self._scaled.any())
         self._delta_max = arr([p.delta_max for p in params], dtype=np.float64)
+        self._delta_min = -self._delta_max
         self.integral = np.zeros(self.k)
         self.kp, self.kd, self.ki = self.gains(np.ones(self.k))
+        # Gains of the last speeds seen (targets mostly hold their speed: the schedule is recomputed on change).
+        self._gain_key = b""
+        self._gain_cache = (self.kp, self.kd, self.ki)
 
     def gains(self, ratio: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Gains (Kp, Kd, Ki) at speed ratios U/U_ref (ignored for vessels without speed scaling).
@@ -137,14 +141,25 @@ class HeadingAutopilot:
                 f"heading_cmd and the selected fleet rows must have shape ({self.k},), got {heading_cmd.shape} "
                 f"and {psi.shape}"
             )
-        if not np.isfinite(heading_cmd).all():
+        # sum() of a short list is ~10x cheaper than np.isfinite(...).all() and is non-finite iff an entry is
+        total = sum(heading_cmd.tolist()) if self.k <= 64 else float(heading_cmd.sum())
+        if not math.isfinite(total) and not np.isfinite(heading_cmd).all():
             raise ValueError("heading_cmd must be finite")
-        err = (heading_cmd - psi + math.pi) % (2.0 * math.pi) - math.pi
+        err = heading_cmd - psi
+        err += math.pi
+        err %= 2.0 * math.pi
+        err -= math.pi
         if self._any_scaled:
-            kp, kd, ki = self.gains(fleet.speed[rows] * self._inv_u_ref)
+            speed = fleet.speed[rows]
+            key = speed.tobytes()
+            if key != self._gain_key:
+                self._gain_cache = self.gains(speed * self._inv_u_ref)
+                self._gain_key = key
+            kp, kd, ki = self._gain_cache
         else:
             kp, kd, ki = self.kp, self.kd, self.ki
-        cmd = kp * err - kd * r
+        cmd = kp * err
+        cmd -= kd * r
         if self.config.integral:
             if not (math.isfinite(dt) and dt > 0.0):
                 raise ValueError(f"dt must be a finite number > 0, got {dt}")
@@ -152,7 +167,8 @@ class HeadingAutopilot:
             unsaturated = np.abs(cmd + ki * self.integral) < self._delta_max
             self.integral += np.where(unsaturated, err * dt, 0.0)
             cmd += ki * self.integral
-        return np.clip(cmd, -self._delta_max, self._delta_max)
+        np.maximum(cmd, self._delta_min, out=cmd)  # np.clip's Python-level dispatch costs ~3 µs more
+        return np.minimum(cmd, self._delta_max, out=cmd)
 
     def reset(self) -> None:
         """Zero the integrators."""

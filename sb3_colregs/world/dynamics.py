@@ -217,6 +217,9 @@ class VesselBatch:
         self._cmd2 = self._cmd[:2]
         self._cur = self._cmd[2:]
         self._ang = np.empty((3, n))  # rows: ψm = ψ0 + Δψ/2, ψ1 (unwrapped), Δψ/2
+        self._trig = np.empty((4, n))  # rows: cos ψm, cos ψ1, sin ψm, sin ψ1
+        self._pos = x[_N:_E + 1]  # (north, east) and (vel_north, vel_east) as (2, n) blocks: one call for both
+        self._vel = x[_VN:_VE + 1]
         self._zeros2 = np.zeros((2, n))
         self._zeros = self._zeros2[0]
         self._pi = np.full(n, math.pi)
@@ -477,26 +480,24 @@ class VesselBatch:
         half = np.multiply(dpsi, 0.5, out=ang[2])
         np.add(psi, half, out=ang[0])
         dpsi += psi  # ψ1, unwrapped (ang[1])
-        cs = np.cos(ang[:2])  # cos ψm, cos ψ1
+        trig = self._trig
+        np.cos(ang[:2], out=trig[:2])
+        np.sin(ang[:2], out=trig[2:])
         half += np.copysign(1e-300, half)  # never 0, so sin(x)/x is finite (== 1 at 0)
-        sn = np.sin(ang)  # sin ψm, sin ψ1, sin(Δψ/2)
-        chord = sn[2] / half
+        chord = np.sin(half)
+        chord /= half
         chord *= dist
         psi1 = dpsi + self._pi
         np.mod(psi1, self._two_pi, out=psi1)
         np.subtract(psi1, self._pi, out=psi)
-        north = v["north"]
-        east = v["east"]
-        north += chord * cs[0]
-        east += chord * sn[0]
-        vn = np.multiply(v["speed"], cs[1], out=v["vel_north"])
-        ve = np.multiply(v["speed"], sn[1], out=v["vel_east"])
+        pos = self._pos
+        pos += trig[0::2] * chord  # rows (cos ψm, sin ψm)
+        vel = np.multiply(trig[1::2], v["speed"], out=self._vel)  # rows (cos ψ1, sin ψ1)
         if current is not None:
             cur = self._cur
-            north += cur[0] * self._h1
-            east += cur[1] * self._h1
-            vn += cur[0]
-            ve += cur[1]
+            pos += cur * self._h2
+            vel += cur
+        vn, ve = vel
         np.hypot(vn, ve, out=v["sog"])
         # -atan2(0 - ve, vn) is atan2(ve, vn) except that the result lies in [-π, π)
         cog = np.arctan2(self._zeros - ve, vn, out=v["cog"])

@@ -288,23 +288,30 @@ class Traffic:
             raise ValueError(f"t must not decrease: {t} after {self._t_last}")
         dt = t - self._t_last
         self._t_last = t
-        chi_d = self.base_course.copy()
         speed = self.base_speed.copy()
         cog = self._course(fleet)
-        pos = fleet.position
         wp = self._routes["waypoints"]
-        if wp is not None:
-            sel, route = wp
-            chi_d[sel] = route.course(pos[1 + sel], self.base_course[sel])
-        if self._idx["give_way"].size:
-            chi_d[self._idx["give_way"]] = self._give_way(fleet, pos, cog)
+        gw = self._idx["give_way"]
         er = self._idx["erratic"]
-        if er.size:
-            chi_d[er], speed[er] = self._erratic(t, dt)
+        if wp is None and not gw.size and not er.size:
+            chi_d = self.base_course  # only constant courses (the common case): nothing to write, no copy
+        else:
+            chi_d = self.base_course.copy()
+            pos = fleet.position
+            if wp is not None:
+                sel, route = wp
+                chi_d[sel] = route.course(pos[1 + sel], self.base_course[sel])
+            if gw.size:
+                chi_d[gw] = self._give_way(fleet, pos, cog)
+            if er.size:
+                chi_d[er], speed[er] = self._erratic(t, dt)
         # ψ + wrap(χ_d − χ), wrapped: one wrap suffices since wrapping is modulo 2π
         heading_cmd = chi_d - cog[1:]
         heading_cmd += fleet.heading[1:]
-        return _wrap(heading_cmd), speed
+        heading_cmd += math.pi
+        heading_cmd %= 2.0 * math.pi
+        heading_cmd -= math.pi
+        return heading_cmd, speed
 
     def _give_way(self, fleet: VesselBatch, pos: np.ndarray, cog: np.ndarray) -> np.ndarray:
         gw = self._idx["give_way"]
