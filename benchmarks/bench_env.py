@@ -13,7 +13,8 @@ the COLREGs machinery sees realistic encounters; ``--controller random`` uses un
 instead. When an episode ends the env is reset; the reset is not part of the step timing (``time.perf_counter``
 around each ``env.step`` only) but is timed and reported separately. Each repeat builds a fresh env (reset seed
 = repeat index), runs ``--warmup`` untimed steps, then ``--steps`` timed steps. Reported: the median (and min)
-over repeats of steps/s, and the median reset time over every reset of the run.
+over repeats of steps/s (also without the steps in which the coordinator replanned the global route, which
+cost ~0.1-1 s each), and the median reset time over every reset of the run.
 """
 
 from __future__ import annotations
@@ -45,13 +46,16 @@ def _action(env: gym.Env, rng: np.random.Generator, controller: str, noise: floa
 
 
 def bench(case: str, steps: int, repeats: int, warmup: int, controller: str, noise: float, unwrapped: bool
-          ) -> tuple[list[float], list[float], int]:
-    """Steps/s per repeat, every reset time (s), and the number of episodes that ended during timing."""
+          ) -> tuple[list[float], list[float], int, list[float], int]:
+    """Steps/s per repeat, every reset time (s), the number of episodes that ended during timing, steps/s per
+    repeat without the steps that replanned the global route, and the number of those steps."""
     kwargs = dict(CASES[case])
     env_id = kwargs.pop("id")
     rates: list[float] = []
     resets: list[float] = []
     episodes = 0
+    calm: list[float] = []
+    replans = 0
     for r in range(repeats):
         env: gym.Env = gym.make(env_id, **kwargs)
         if unwrapped:
@@ -61,21 +65,28 @@ def bench(case: str, steps: int, repeats: int, warmup: int, controller: str, noi
         env.reset(seed=r)
         resets.append(time.perf_counter() - t0)
         step_time = 0.0
+        replan_time = 0.0
+        n_replan = 0
         for i in range(warmup + steps):
             a = _action(env, rng, controller, noise)
             t0 = time.perf_counter()
-            _, _, terminated, truncated, _ = env.step(a)
+            _, _, terminated, truncated, info = env.step(a)
             dt = time.perf_counter() - t0
             if i >= warmup:
                 step_time += dt
+                if info["replanned"]:
+                    replan_time += dt
+                    n_replan += 1
             if terminated or truncated:
                 episodes += i >= warmup
                 t0 = time.perf_counter()
                 env.reset()
                 resets.append(time.perf_counter() - t0)
         rates.append(steps / step_time)
+        calm.append((steps - n_replan) / (step_time - replan_time))
+        replans += n_replan
         env.close()
-    return rates, resets, episodes
+    return rates, resets, episodes, calm, replans
 
 
 def main() -> None:
@@ -91,12 +102,13 @@ def main() -> None:
     print(f"env.step, {args.steps} steps x {args.repeats} repeats after {args.warmup} warm-up steps, "
           f"controller={args.controller}{' (unwrapped)' if args.unwrapped else ''}")
     for case in args.case:
-        rates, resets, episodes = bench(case, args.steps, args.repeats, args.warmup, args.controller, args.noise,
-                                        args.unwrapped)
+        rates, resets, episodes, calm, replans = bench(case, args.steps, args.repeats, args.warmup, args.controller,
+                                                       args.noise, args.unwrapped)
         med = statistics.median(rates)
         print(f"  {case:10s} {med:8.0f} steps/s (min {min(rates):6.0f})  {1e6 / med:7.1f} µs/step   "
               f"reset {1e3 * statistics.median(resets):7.1f} ms (median of {len(resets)}), "
               f"{episodes} episode ends while timed")
+        print(f"  {'':10s} {statistics.median(calm):8.0f} steps/s without the {replans} steps that replanned the route")
 
 
 if __name__ == "__main__":

@@ -138,6 +138,8 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument("--curriculum-start", type=int, default=1,
                    help="curriculum phase to start in (1 = static, 2 = dynamic), e.g. after --load")
     p.add_argument("--load", default=None, help="start from this checkpoint (.zip of the same --algo)")
+    p.add_argument("--demo-episodes", type=int, default=0,
+                   help="seed the replay buffer with N noisy route-following episodes (tesac only; off by default)")
     p.add_argument("--no-per", action="store_true", help="uniform replay instead of PER (ablation)")
     p.add_argument("--learning-starts", type=int, default=None)
     p.add_argument("--buffer-size", type=int, default=None)
@@ -165,8 +167,12 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
             bad(f"--{name.replace('_', '-')} must be >= 0")
     if args.eval_episodes < 1:
         bad("--eval-episodes must be >= 1")
-    if args.algo == "sac" and (args.preset or args.encoder or args.no_per):
-        bad("--preset, --encoder and --no-per apply to --algo tesac only")
+    if args.algo == "sac" and (args.preset or args.encoder or args.no_per or args.demo_episodes):
+        bad("--preset, --encoder, --no-per and --demo-episodes apply to --algo tesac only")
+    if args.demo_episodes < 0:
+        bad("--demo-episodes must be >= 0")
+    if args.demo_episodes and (args.n_envs or 1) != 1:
+        bad("--demo-episodes needs --n-envs 1")
     if args.env_kwargs is not None:
         try:
             args.env_kwargs = json.loads(args.env_kwargs)
@@ -307,6 +313,13 @@ def main(argv: Sequence[str] | None = None) -> Path:
         env.close()
         raise SystemExit(f"error: invalid hyperparameters or checkpoint for {args.algo}: {exc}") from exc
     model.set_logger(configure(str(run_dir), ["stdout", "csv"] if args.verbose else ["csv"]))
+    demo_stats = None
+    if args.demo_episodes:
+        from sb3_colregs.tesac.demonstrations import seed_replay_buffer
+
+        demo_env = gym.make(args.env, **env_kwargs).unwrapped
+        demo_stats = seed_replay_buffer(model, demo_env, args.demo_episodes, seed=args.seed + 3_000_000)
+        print(f"replay buffer seeded with {demo_stats}")
 
     config = {
         "command": " ".join([Path(sys.executable).name, "-m", "sb3_colregs.train", *(argv or sys.argv[1:])]),
@@ -321,6 +334,8 @@ def main(argv: Sequence[str] | None = None) -> Path:
         "curriculum": args.curriculum,
         "curriculum_start": args.curriculum_start,
         "load": args.load,
+        "demo_episodes": args.demo_episodes,
+        "demonstrations": demo_stats,
         "hyperparams_file": args.hp_path,
         "model_kwargs": {k: (v if isinstance(v, (int, float, str, bool, type(None))) else repr(v))
                          for k, v in model_kwargs.items()},

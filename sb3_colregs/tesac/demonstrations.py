@@ -1,0 +1,75 @@
+"""Seeding the replay buffer with guidance-controller episodes (an optional exploration aid).
+
+Why: the own-ship USV turns at up to 15°/s and its rudder saturates that rate from about 6°; with SAC's
+uniform random warm-up actions (``learning_starts``) and a 10 s yaw time constant, the ship only ever spins in
+place, and on 2 CPU cores the critic takes hours to discover that holding a small rudder makes progress. A few
+episodes of the D* Lite route-following controller (a proportional heading autopilot on the coordinator's
+heading and cross-track errors, with Gaussian rudder noise) in the replay buffer show it at once. This is not
+in the paper, which does not say how exploration was bootstrapped; it is off by default
+(``python -m sb3_colregs.train --demo-episodes N``), and the transitions are ordinary replay transitions
+(they keep their true rewards and are replayed and prioritised like any other).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from sb3_colregs.envs.nav import ColregsNavEnv
+
+
+def guidance_action(
+    env: ColregsNavEnv, heading_gain: float = 2.0, cte_gain: float = 0.002, speed: float = 0.0
+) -> np.ndarray:
+    """Route-following action: rudder ∝ heading error − cross-track error (both from the coordinator).
+
+    :param env: a reset :class:`ColregsNavEnv` (uses ``env.guidance``).
+    :param heading_gain: rudder fraction per rad of heading error.
+    :param cte_gain: rudder fraction per m of cross-track error (+ = starboard of the route, so steer to port).
+    :param speed: speed action in [−1, 1] (0 = mid-range speed).
+    :return: the action in [−1, 1]².
+    """
+    g = env.guidance
+    rudder = heading_gain * g.heading_error - cte_gain * g.cross_track_error
+    return np.array([np.clip(rudder, -1.0, 1.0), speed], dtype=np.float32)
+
+
+def seed_replay_buffer(
+    model: Any, env: ColregsNavEnv, n_episodes: int, seed: int, rudder_noise: float = 0.1,
+    speed_noise: float = 0.2,
+) -> dict[str, float]:
+    """Add ``n_episodes`` noisy guidance-controller episodes to ``model.replay_buffer``.
+
+    :param model: an SB3 off-policy model whose buffer takes windowed Dict observations with ``n_envs == 1``.
+    :param env: a ColregsNav env (unwrapped), separate from the training envs.
+    :param n_episodes: episodes to add (>= 1).
+    :param seed: reset seed of the first episode (episode i uses ``seed + i``).
+    :param rudder_noise: σ of the Gaussian noise added to the rudder action.
+    :param speed_noise: σ of the Gaussian noise added to the speed action.
+    :return: ``{"episodes", "transitions", "success_rate"}``.
+    """
+    if n_episodes < 1:
+        raise ValueError(f"n_episodes must be >= 1, got {n_episodes}")
+    buffer = model.replay_buffer
+    if buffer is None or getattr(buffer, "n_envs", 1) != 1:
+        raise ValueError("seed_replay_buffer needs a model with a replay buffer for one env (n_envs == 1)")
+    rng = np.random.default_rng(seed)
+    transitions, successes = 0, 0
+    for i in range(n_episodes):
+        obs, _ = env.reset(seed=seed + i)
+        done = False
+        while not done:
+            action = guidance_action(env)
+            action = np.clip(action + rng.normal(0.0, [rudder_noise, speed_noise]), -1.0, 1.0).astype(np.float32)
+            next_obs, reward, terminated, truncated, info = env.step(action)
+            done = terminated or truncated
+            info = dict(info, **{"TimeLimit.truncated": truncated and not terminated})
+            buffer.add(
+                {k: v[None] for k, v in obs.items()}, {k: v[None] for k, v in next_obs.items()},
+                model.policy.scale_action(action)[None], np.array([reward]), np.array([done]), [info],
+            )
+            obs = next_obs
+            transitions += 1
+        successes += bool(info.get("is_success", False))
+    return {"episodes": n_episodes, "transitions": transitions, "success_rate": successes / n_episodes}

@@ -1,0 +1,256 @@
+"""Tests of the reward-weight study CLI (``python -m sb3_colregs.tune``).
+
+One tiny real study (2 trials of 100 steps, 1 seed, 1 evaluation episode on a short crossing) checks the
+objective, the grid, the outputs and resumption; the orchestration paths (failures, interruptions, mismatched
+settings, bad arguments) use a stand-in for the training function so they cost no training.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import optuna
+import pytest
+
+from sb3_colregs import tune
+
+SHORT_CROSSING = json.dumps({"scenario_kwargs": {"route_length": 600.0}})
+
+
+def _argv(tmp_path: Path, *extra: str, trials: int = 1, name: str = "s") -> list[str]:
+    return ["--env", "ColregsCrossing-v0", "--trials", str(trials), "--seeds", "0", "--n-timesteps", "100",
+            "--eval-episodes", "1", "--storage", f"sqlite:///{tmp_path / 'study.db'}", "--study-name", name,
+            "--out", str(tmp_path / "out"), "--learning-starts", "50", "--buffer-size", "500",
+            "--env-kwargs", SHORT_CROSSING, *extra]
+
+
+def _episode(success=False, collision=False, grounding=False, timeout=False, compliance=None) -> dict:
+    return {"success": success, "collision": collision, "grounding": grounding, "timeout": timeout,
+            "compliance_rate": compliance}
+
+
+def _load(tmp_path: Path, name: str = "s") -> optuna.Study:
+    return optuna.load_study(study_name=name, storage=f"sqlite:///{tmp_path / 'study.db'}")
+
+
+# ---------------------------------------------------------------------------------------------- the objective
+def test_aggregate_and_objective_by_hand() -> None:
+    episodes = [
+        _episode(success=True, compliance=1.0),
+        _episode(collision=True, grounding=True),  # both flags: one unsafe episode, not two
+        _episode(grounding=True, compliance=0.5),
+        _episode(timeout=True, compliance=0.0),
+    ]
+    m = tune.aggregate_episodes(episodes)
+    assert m["success_rate"] == 0.25
+    assert m["collision_rate"] == 0.25
+    assert m["grounding_rate"] == 0.5
+    assert m["timeout_rate"] == 0.25
+    assert m["unsafe_rate"] == 0.5
+    assert m["compliance_rate"] == pytest.approx(0.5)  # (1.0 + 0.5 + 0.0) / 3 episodes with an encounter
+    assert m["n_episodes_with_encounters"] == 3
+    assert tune.objective_value(m) == pytest.approx(0.25 * 0.5 - 0.5)
+
+
+def test_objective_without_encounters_uses_compliance_one() -> None:
+    m = tune.aggregate_episodes([_episode(success=True), _episode(success=True), _episode(timeout=True)])
+    assert m["compliance_rate"] is None and m["compliance_term"] == 1.0
+    assert tune.objective_value(m) == pytest.approx(2 / 3)
+    with pytest.raises(ValueError, match="at least one episode"):
+        tune.aggregate_episodes([])
+
+
+def test_default_grid_inside_search_ranges_and_contains_paper_weights() -> None:
+    for name, values in tune.DEFAULT_GRID.items():
+        lo, hi = tune.SEARCH_RANGES[name]
+        assert all(lo <= v <= hi for v in values)
+    paper = {"alpha": 1.5, "beta": 1.0, "gamma": 0.3}  # RewardConfig defaults, Chen et al. 2025 Sec. 3.4.1
+    assert all(paper[k] in tune.DEFAULT_GRID[k] for k in paper)
+
+
+# -------------------------------------------------------------------------------------- a tiny real study
+def test_tiny_study_grid_outputs_and_resume(tmp_path: Path, monkeypatch) -> None:
+    from stable_baselines3 import SAC
+
+    grid = ["--sampler", "grid", "--grid-alpha", "1.0", "2.0", "--grid-beta", "1.0", "--grid-gamma", "0.3"]
+    tune.main(_argv(tmp_path, *grid, trials=1))
+    study = _load(tmp_path)
+    (t0,) = study.trials
+    assert t0.state == optuna.trial.TrialState.COMPLETE
+    ua = t0.user_attrs
+    # The objective is the documented formula applied to the recorded components.
+    assert t0.value == pytest.approx(ua["success_rate"] * ua["compliance_term"] - ua["unsafe_rate"])
+    assert -1.0 <= t0.value <= 1.0
+    # One seed, one episode: the pooled components equal that seed's components.
+    (seed0,) = ua["per_seed"]
+    for key in ("success_rate", "unsafe_rate", "compliance_rate", "timeout_rate"):
+        assert ua[key] == seed0[key]
+    assert ua["n_episodes"] == 1
+    assert t0.params["beta"] == 1.0 and t0.params["gamma"] == 0.3 and t0.params["alpha"] in (1.0, 2.0)
+    model = SAC.load(seed0["model"], buffer_size=1)
+    assert model.num_timesteps == 100
+
+    with (tmp_path / "out" / "trials.csv").open(encoding="utf-8") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 1 and rows[0]["state"] == "COMPLETE"
+    assert float(rows[0]["objective"]) == pytest.approx(t0.value)
+    best = json.loads((tmp_path / "out" / "best.json").read_text(encoding="utf-8"))
+    assert best["best"]["number"] == 0 and best["best"]["value"] == pytest.approx(t0.value)
+    assert best["objective"] == tune.OBJECTIVE_FORMULA
+
+    # Resume (the second trial trains with a stand-in to keep the test short): the same study gains exactly
+    # one trial, at the other grid point; trial 0 is untouched.
+    calls: list = []
+    monkeypatch.setattr(tune, "train_and_evaluate", _fake_success(calls))
+    tune.main(_argv(tmp_path, *grid, trials=2))
+    assert len(calls) == 1
+    study = _load(tmp_path)
+    assert [t.number for t in study.trials] == [0, 1]
+    assert study.trials[0].datetime_start == t0.datetime_start and study.trials[0].value == t0.value
+    assert {t.params["alpha"] for t in study.trials} == {1.0, 2.0}
+    assert all(t.state == optuna.trial.TrialState.COMPLETE for t in study.trials)
+
+    # The grid is exhausted: asking for more trials runs none.
+    tune.main(_argv(tmp_path, *grid, trials=5))
+    assert len(_load(tmp_path).trials) == 2 and len(calls) == 1
+
+
+# ------------------------------------------------------------------------ orchestration with a stand-in
+def _fake_success(calls: list) -> object:
+    def fake(cfg, weights, seed, save_path=None, device="auto"):
+        calls.append((dict(weights), seed))
+        eps = [_episode(success=True, compliance=0.5), _episode(collision=True, compliance=1.0)]
+        return {"seed": seed, **tune.aggregate_episodes(eps), "model": None}, eps
+
+    return fake
+
+
+def test_failing_trial_is_recorded_and_the_study_goes_on(tmp_path: Path, monkeypatch) -> None:
+    calls: list = []
+    ok = _fake_success(calls)
+
+    def flaky(cfg, weights, seed, save_path=None, device="auto"):
+        if not calls:
+            calls.append("boom")
+            raise RuntimeError("boom")
+        return ok(cfg, weights, seed, save_path, device)
+
+    monkeypatch.setattr(tune, "train_and_evaluate", flaky)
+    tune.main(_argv(tmp_path, "--sampler", "tpe", "--seeds", "3", "4", trials=2))
+    t0, t1 = _load(tmp_path).trials
+    assert t0.state == optuna.trial.TrialState.FAIL and t0.user_attrs["error"] == "RuntimeError: boom"
+    assert t1.state == optuna.trial.TrialState.COMPLETE
+    # Two seeds × the two stand-in episodes: success 2/4, unsafe 2/4, compliance (0.5+1.0)/2.
+    assert t1.value == pytest.approx(0.5 * 0.75 - 0.5)
+    assert [seed for _, seed in calls[1:]] == [3, 4]
+    rows = list(csv.DictReader((tmp_path / "out" / "trials.csv").open(encoding="utf-8")))
+    assert rows[0]["state"] == "FAIL" and rows[0]["error"] == "RuntimeError: boom"
+    # A failed trial counts as finished: re-running with --trials 2 trains nothing more.
+    tune.main(_argv(tmp_path, "--sampler", "tpe", "--seeds", "3", "4", trials=2))
+    assert len(_load(tmp_path).trials) == 2 and len(calls) == 3
+
+
+def test_interrupted_trial_is_requeued_with_its_weights(tmp_path: Path, monkeypatch) -> None:
+    def interrupt(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(tune, "train_and_evaluate", interrupt)
+    with pytest.raises(KeyboardInterrupt):
+        tune.main(_argv(tmp_path, "--sampler", "tpe", trials=1))
+    (t0,) = _load(tmp_path).trials
+    assert t0.state == optuna.trial.TrialState.FAIL and t0.user_attrs["interrupted"] is True
+
+    calls: list = []
+    monkeypatch.setattr(tune, "train_and_evaluate", _fake_success(calls))
+    tune.main(_argv(tmp_path, "--sampler", "tpe", trials=1))
+    t0, t1 = _load(tmp_path).trials
+    assert t1.state == optuna.trial.TrialState.COMPLETE and t1.user_attrs["retry_of"] == 0
+    assert t1.params == t0.params and calls[0][0] == t0.params
+
+
+def test_resume_with_other_settings_is_refused(tmp_path: Path, monkeypatch) -> None:
+    calls: list = []
+    monkeypatch.setattr(tune, "train_and_evaluate", _fake_success(calls))
+    tune.main(_argv(tmp_path, "--sampler", "tpe", trials=1))
+    argv = _argv(tmp_path, "--sampler", "tpe", trials=2)
+    argv[argv.index("--n-timesteps") + 1] = "200"
+    with pytest.raises(SystemExit, match="n_timesteps"):
+        tune.main(argv)
+    assert len(calls) == 1
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        ({"--env": "NoSuchEnv-v0"}, "not registered"),
+        ({"--trials": "0"}, "--trials"),
+        ({"--seeds": "-1"}, "seeds"),
+        ({"--n-timesteps": "0"}, "n_timesteps"),
+        ({"--eval-episodes": "0"}, "eval_episodes"),
+        ({"--storage": "study.db"}, "RDB URL"),
+        ({"--env-kwargs": "[1, 2]"}, "JSON object"),
+        ({"--env-kwargs": '{"reward": 1}'}, "reward"),
+        ({"--env-kwargs": "{nope"}, "not JSON"),
+        ({"--preset": "huge"}, "preset"),
+        ({"--grid-alpha": "9.0"}, "grid-alpha"),
+        ({"--buffer-size": "0"}, "buffer_size"),
+    ],
+)
+def test_bad_arguments_fail_before_training(tmp_path: Path, monkeypatch, capsys, change, message) -> None:
+    calls: list = []
+    monkeypatch.setattr(tune, "train_and_evaluate", _fake_success(calls))
+    argv = _argv(tmp_path)
+    for flag, value in change.items():
+        if flag in argv:
+            argv[argv.index(flag) + 1] = value
+        else:
+            argv += [flag, value]
+    with pytest.raises(SystemExit) as exc:
+        tune.main(argv)
+    assert exc.value.code == 2
+    assert message in capsys.readouterr().err
+    assert calls == [] and not (tmp_path / "study.db").exists()
+
+
+def test_duplicate_seeds_and_unbuildable_env_fail_fast(tmp_path: Path, monkeypatch, capsys) -> None:
+    calls: list = []
+    monkeypatch.setattr(tune, "train_and_evaluate", _fake_success(calls))
+    with pytest.raises(SystemExit):
+        tune.main(_argv(tmp_path, "--seeds", "1", "1"))
+    assert "distinct" in capsys.readouterr().err
+    # Passes argument checks but the generator rejects it: caught by the env reset before any training.
+    bad_env = _argv(tmp_path)
+    bad_env[bad_env.index("--env-kwargs") + 1] = json.dumps({"scenario_kwargs": {"route_length": 100.0}})
+    with pytest.raises(SystemExit, match="could not create"):
+        tune.main(bad_env)
+    assert calls == [] and not (tmp_path / "study.db").exists()
+
+
+def test_tune_config_validation_names_fields() -> None:
+    with pytest.raises(ValueError, match=r"TuneConfig\.n_timesteps"):
+        tune.TuneConfig("ColregsCrossing-v0", (0,), 0, 1)
+    with pytest.raises(ValueError, match=r"TuneConfig\.seeds"):
+        tune.TuneConfig("ColregsCrossing-v0", (), 10, 1)
+    with pytest.raises(ValueError, match=r"TuneConfig\.env_kwargs"):
+        tune.TuneConfig("ColregsCrossing-v0", (0,), 10, 1, env_kwargs={"x": object()})
+    cfg = tune.TuneConfig("ColregsCrossing-v0", (2, 0), 10, 3, env_kwargs={"case": None})
+    assert cfg.to_dict() == json.loads(json.dumps(cfg.to_dict())) and cfg.to_dict()["seeds"] == [2, 0]
+
+
+def test_grid_sampler_visits_every_grid_point_once_across_resumes(tmp_path: Path, monkeypatch) -> None:
+    import itertools
+
+    calls: list = []
+    monkeypatch.setattr(tune, "train_and_evaluate", _fake_success(calls))
+    grid = {"alpha": (1.0, 1.5, 2.0), "beta": (0.5, 1.0), "gamma": (0.3,)}
+    flags = [x for k, v in grid.items() for x in (f"--grid-{k}", *map(str, v))]
+    tune.main(_argv(tmp_path, *flags, trials=2))
+    # A different --sampler-seed on resume must not reshuffle the grid of a running study.
+    tune.main(_argv(tmp_path, *flags, "--sampler-seed", "5", trials=30))
+    study = _load(tmp_path)
+    visited = [(t.params["alpha"], t.params["beta"], t.params["gamma"]) for t in study.trials]
+    expected = set(itertools.product(*grid.values()))
+    assert len(visited) == len(expected) == 6 and set(visited) == expected
+    assert [w for w, _ in calls] == [dict(zip(("alpha", "beta", "gamma"), v)) for v in visited]
