@@ -41,8 +41,10 @@ class NavConfig:
         gives none).
     :param time_limit_margin: s added to the time limit.
     :param risk_replan_time: s that some target's DCPA must stay below ``reward.d_safe`` (closing, inside the
-        COLREGs range) before the env asks the coordinator for a replan around the EKF-predicted target tracks.
-    :param radar_period: s between radar fixes fed to the EKF target tracker.
+        COLREGs range) before the env asks the coordinator for a replan around the EKF-predicted target tracks
+        (at most once per target until it is past: a replan costs 0.1–1 s of planner time).
+    :param radar_period: s between radar fixes fed to the EKF target tracker (targets inside 1.2 × the COLREGs
+        detection range only: farther ones cannot trigger a risk replan).
     :param radar_std: σ of the radar position fixes in m (NTNU colav-simulator radar: 8 m, ``vessels.md``).
     :param prediction_horizon: s of EKF prediction turned into planner costs.
     :param current_aware_planning: plan in travel time through the current (when the scenario has one).
@@ -66,7 +68,9 @@ class NavConfig:
     radar_std: float = 8.0
     prediction_horizon: float = 120.0
     current_aware_planning: bool = True
-    coordinator: CoordinatorConfig = field(default_factory=lambda: CoordinatorConfig(n_lookahead=3))
+    coordinator: CoordinatorConfig = field(
+        default_factory=lambda: CoordinatorConfig(n_lookahead=3, planner="two_level")
+    )
     reward: RewardConfig = field(default_factory=RewardConfig)
     world: WorldConfig = field(default_factory=WorldConfig)
 
@@ -273,6 +277,7 @@ class ColregsNavEnv(gym.Env):
         self._tracker = MultiTargetTracker("cv", meas_std=cfg.radar_std)
         self._next_fix = 0.0
         self._risk_time = 0.0
+        self._risk_replanned = np.zeros(world.n_targets, dtype=bool)
         self._speed_cmd_frac = float(self.commands_to_action(0.0, spec.own_ship.speed)[1])
         self._latched_course = np.zeros(world.n_targets)
         self._latched_speed = np.ones(world.n_targets)
@@ -355,7 +360,7 @@ class ColregsNavEnv(gym.Env):
             return
         if len(self._tracker):
             self._tracker.predict(cfg.radar_period)
-        seen = np.flatnonzero(world.ranges <= cfg.sensor_range)
+        seen = np.flatnonzero(world.ranges <= min(cfg.sensor_range, 1.2 * cfg.world.colregs.r_colregs))
         if seen.size:
             pos = world.fleet.position[1:][seen]
             noisy = pos + self.np_random.normal(0.0, cfg.radar_std, pos.shape)
@@ -367,13 +372,17 @@ class ColregsNavEnv(gym.Env):
         world, cfg = self.world, self.config
         if world.n_targets == 0:
             return
-        danger = (world.tcpa > 0) & (world.ranges < cfg.world.colregs.r_colregs) & (world.dcpa < cfg.reward.d_safe)
+        closing = world.tcpa > 0
+        self._risk_replanned &= closing  # a target that is past may trigger again on a new approach
+        danger = closing & (world.ranges < cfg.world.colregs.r_colregs) & (world.dcpa < cfg.reward.d_safe)
+        danger &= ~self._risk_replanned
         self._risk_time = self._risk_time + cfg.dt if danger.any() else 0.0
         if self._risk_time >= cfg.risk_replan_time and len(self._tracker):
             ids, pred, _ = self._tracker.predict_positions(cfg.prediction_horizon, cfg.radar_period * 5)
             keep = [k for k, tid in enumerate(ids) if danger[tid]]
             if keep:
                 self.coordinator.set_predicted_obstacles(pred[keep], cfg.radar_period * 5, replan=True)
+                self._risk_replanned[[ids[k] for k in keep]] = True
             self._risk_time = 0.0
 
     def _track_roles(self) -> None:

@@ -1,0 +1,44 @@
+"""Replay-buffer seeding with route-following episodes."""
+
+import numpy as np
+import pytest
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+from sb3_colregs.envs.nav import ColregsNavEnv
+from sb3_colregs.tesac import TESAC
+from sb3_colregs.tesac.demonstrations import guidance_action, seed_replay_buffer
+
+SHORT = {"route_length": [1500.0, 2000.0], "n_islands": 1}
+
+
+def test_guidance_action_steers_towards_the_route():
+    env = ColregsNavEnv(scenario="static", scenario_kwargs=SHORT)
+    env.reset(seed=0)
+    g = env.guidance
+    a = guidance_action(env)
+    # rudder = 2·heading_error − 0.002·cte, clipped; a positive heading error means "turn to starboard".
+    assert a[0] == pytest.approx(np.clip(2.0 * g.heading_error - 0.002 * g.cross_track_error, -1, 1), abs=1e-6)
+    assert a[1] == 0.0
+
+
+def test_seeded_transitions_are_the_episode_and_sample_back():
+    env = ColregsNavEnv(scenario="static", scenario_kwargs=SHORT)
+    model = TESAC("MultiInputPolicy", DummyVecEnv([lambda: ColregsNavEnv(scenario="static", scenario_kwargs=SHORT)]),
+                  buffer_size=5000, seed=0, device="cpu", policy_kwargs={"net_arch": [16]})
+    stats = seed_replay_buffer(model, env, n_episodes=2, seed=11, rudder_noise=0.0, speed_noise=0.0)
+    buf = model.replay_buffer
+    assert stats["episodes"] == 2 and buf.pos == stats["transitions"]
+    # Noise-free route following on a short open route succeeds; exactly two episode ends are stored.
+    assert stats["success_rate"] == 1.0
+    assert int(buf.dones[: buf.pos].sum()) == 2
+    # The stored actions are the controller's: replay the first episode and compare.
+    env2 = ColregsNavEnv(scenario="static", scenario_kwargs=SHORT)
+    env2.reset(seed=11)
+    first = [guidance_action(env2)]
+    env2.step(first[0])
+    first.append(guidance_action(env2))
+    np.testing.assert_allclose(buf.actions[:2, 0], np.stack(first), atol=1e-6)
+    batch = buf.sample(16)
+    assert batch.observations["nodes"].shape[1:] == env.observation_space["nodes"].shape
+    with pytest.raises(ValueError, match="n_episodes"):
+        seed_replay_buffer(model, env, 0, seed=0)
