@@ -101,6 +101,22 @@ def test_stays_on_course_with_no_obstacle():
     assert world.fleet.north[0] == pytest.approx(1000.0 + 5.0 * 300.0, abs=5.0)
 
 
+def test_heads_straight_into_the_goal_instead_of_circling_it():
+    # 250 m short of the goal and heading at it: the run-in takes 40 s at 5 m/s to the 50 m goal radius. A
+    # heading-at-rollout-end score would reject running past the goal (the end heading points away from it).
+    world = _world(start=(8750.0, 5000.0))
+    ctrl = DWAController()
+    ctrl.cruise_speed = 5.0
+    ctrl.setup(VIKNES_830, 1.0)
+    route = np.array([[1000.0, 5000.0], [9000.0, 5000.0]])
+    for _ in range(50):
+        world.step(*ctrl.commands(world, route, float(world.fleet.north[0]) - 1000.0), 1.0)
+        assert abs(world.fleet.east[0] - 5000.0) < 5.0
+        if world.goal_distance <= 50.0:
+            break
+    assert world.goal_distance <= 50.0  # within 50 s (without the goal score: 95 s, slowing to a crawl)
+
+
 def test_turns_back_to_the_route_after_a_heading_offset():
     world = _world(heading=math.radians(30.0))
     planner = DWAPlanner(VIKNES_830, dt=1.0)

@@ -246,3 +246,30 @@ def test_imazu_case_and_render():
     assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
     assert frame.std() > 0  # something was drawn
     env.close()
+
+
+def test_min_dcpa_metric_uses_the_imminent_approach():
+    from sb3_colregs.envs.metrics import IMMINENT_TCPA_S, episode_metrics
+    from sb3_colregs.world.trajectory import Trajectory
+
+    # Own ship north at 5 m/s; target starts 2 km ahead on a reciprocal course 300 m to starboard, then (from
+    # t = 50 s on) moves 1 m/s eastwards as well: DCPA 300 m before, then growing as it sidesteps.
+    t = np.arange(0.0, 201.0)
+    own = np.stack([5.0 * t, np.zeros_like(t)], axis=1)
+    east = 300.0 + np.maximum(t - 50.0, 0.0)
+    ts = np.stack([2000.0 - 5.0 * t, east], axis=1)
+    vel_e = np.where(t >= 50.0, 1.0, 0.0)
+    pos = np.stack([own, ts], axis=1)
+    course = np.stack([np.zeros_like(t), np.arctan2(vel_e, -5.0)], axis=1)
+    speed = np.stack([np.full_like(t, 5.0), np.hypot(vel_e, 5.0)], axis=1)
+    traj = Trajectory(time=t, position=pos, heading=course, course=course, speed=speed, length=np.array([8.0, 8.0]))
+    m = episode_metrics(traj, success=False, collision=False, grounding=False, timeout=True, energy_mj=0.0)
+    # Independent CPA of the straight-line relative motion at every sample, restricted to 0 <= TCPA <= 120 s.
+    rel_p = ts - own
+    rel_v = np.stack([np.full_like(t, -10.0), vel_e], axis=1)
+    tcpa = -(rel_p * rel_v).sum(1) / (rel_v**2).sum(1)
+    dcpa = np.abs(rel_p[:, 0] * rel_v[:, 1] - rel_p[:, 1] * rel_v[:, 0]) / np.hypot(rel_v[:, 0], rel_v[:, 1])
+    imminent = (tcpa >= 0) & (tcpa <= IMMINENT_TCPA_S)
+    assert m["min_dcpa_m"][0] == pytest.approx(dcpa[imminent].min(), rel=1e-12)
+    assert m["min_dcpa_m"][0] > 300.0  # the early 300 m prediction (TCPA > 120 s) does not count
+    assert m["min_range_m"] == pytest.approx(np.hypot(rel_p[:, 0], rel_p[:, 1]).min(), rel=1e-12)

@@ -24,8 +24,11 @@ USV, ``reference/vessels.md``). Each decision step:
 5. *Score* of the admissible rollouts, every term in [0, 1] (absolute scales, not normalised over the window):
    ``w_heading·(1 + cos e)/2`` with e the angle between the rollout's final heading and the bearing from its
    end to the aim point (the route point ``lookahead`` m beyond the distance the ship covers at cruise speed in
-   the horizon); ``w_clearance·min(1, c_v/vessel_clearance_cap, c_l/land_clearance_cap)`` with c_v, c_l the
-   smallest clearances beyond the rejection distances; ``w_speed·(1 − |U_c − U_cruise|/U_max)``; minus
+   the horizon) — once that point is the goal, ``w_heading·(1 − d_min/d_0)`` instead, with d_min the rollout's
+   closest approach to the goal and d_0 the ship's distance to it (the heading at the end of a rollout that
+   runs past the goal points back at it, and the ship would circle the goal);
+   ``w_clearance·min(1, c_v/vessel_clearance_cap, c_l/land_clearance_cap)`` with c_v, c_l the smallest
+   clearances beyond the rejection distances; ``w_speed·(1 − |U_c − U_cruise|/U_max)``; minus
    ``w_change·|δ_c − δ_prev|/(2 δ_max)``, a small smoothness term against chattering. Defaults: heading 1.0,
    clearance 1.0, speed 1.0, change 0.05; caps 200 m (vessels; twice the scorer's R_min = 100 m) and 100 m
    (land). With a lighter speed weight (0.3) the DWA prefers to stop dead in front of a head-on ship rather
@@ -195,13 +198,16 @@ class DWAPlanner:
         spd = np.unique(np.concatenate([spd, extra_u]))
         return np.repeat(rud, spd.size), np.tile(spd, rud.size)
 
-    def plan(self, world, aim: np.ndarray, cruise_speed: float, previous_rudder: float | None = None) -> DWAPlan:  # type: ignore[no-untyped-def]
+    def plan(self, world, aim: np.ndarray, cruise_speed: float, previous_rudder: float | None = None,  # type: ignore[no-untyped-def]
+             goal: bool = False) -> DWAPlan:
         """Choose the commands for the world's current state.
 
         :param world: a :class:`~sb3_colregs.world.world.World` (read only; row 0 is the own ship).
         :param aim: (2,) aim point (north, east).
         :param cruise_speed: preferred speed (m/s).
         :param previous_rudder: last rudder command (rad) for the smoothness term; default the current rudder.
+        :param goal: the aim point is the goal (the end of the route): score progress toward it instead of the
+            heading (module docstring, item 5).
         :return: the :class:`DWAPlan`.
         """
         cfg, p = self.config, self.params
@@ -232,9 +238,14 @@ class DWAPlanner:
         land_clear = self._land_clearance(world, pos)
         admissible = (vessel_clear >= cfg.vessel_margin) & (land_clear >= cfg.land_margin)
 
-        end = pos[-1]
-        bearing = np.arctan2(aim[1] - end[:, 1], aim[0] - end[:, 0])
-        heading_term = 0.5 * (1.0 + np.cos(bearing - clones.heading))
+        if goal:
+            d0 = max(math.hypot(aim[0] - float(fleet.north[0]), aim[1] - float(fleet.east[0])), 1.0)
+            d_min = np.hypot(pos[..., 0] - aim[0], pos[..., 1] - aim[1]).min(axis=0)
+            heading_term = np.clip(1.0 - d_min / d0, 0.0, 1.0)
+        else:
+            end = pos[-1]
+            bearing = np.arctan2(aim[1] - end[:, 1], aim[0] - end[:, 0])
+            heading_term = 0.5 * (1.0 + np.cos(bearing - clones.heading))
         clear_term = np.minimum((vessel_clear - cfg.vessel_margin) / cfg.vessel_clearance_cap,
                                 (land_clear - cfg.land_margin) / cfg.land_clearance_cap)
         clear_term = np.clip(clear_term, 0.0, 1.0)
@@ -303,15 +314,20 @@ class DWAController(ClassicalController):
         self.last_plan = None
         self._prev_rudder = None
 
-    def aim_point(self, route: np.ndarray, along_track: float) -> np.ndarray:
-        """Route point ``cruise_speed × horizon + lookahead`` m beyond the own ship's progress."""
+    def aim_point(self, route: np.ndarray, along_track: float) -> tuple[np.ndarray, bool]:
+        """Route point ``cruise_speed × horizon + lookahead`` m beyond the own ship's progress, and whether that
+        distance reaches the end of the route (the aim is then the goal)."""
         assert self.planner is not None
-        return lookahead_point(route, along_track, self.cruise_speed * self.planner.horizon + self.config.lookahead)
+        distance = self.cruise_speed * self.planner.horizon + self.config.lookahead
+        seg = np.diff(np.asarray(route, dtype=np.float64).reshape(-1, 2), axis=0)
+        at_goal = along_track + distance >= float(np.hypot(seg[:, 0], seg[:, 1]).sum())
+        return lookahead_point(route, along_track, distance), at_goal
 
     def commands(self, world, route: np.ndarray, along_track: float) -> tuple[float, float]:  # type: ignore[no-untyped-def]
         if self.planner is None:
             raise RuntimeError("DWAController: call reset(env) (or setup(params, dt)) before commands()")
-        plan = self.planner.plan(world, self.aim_point(route, along_track), self.cruise_speed, self._prev_rudder)
+        aim, at_goal = self.aim_point(route, along_track)
+        plan = self.planner.plan(world, aim, self.cruise_speed, self._prev_rudder, goal=at_goal)
         self.last_plan = plan
         self._prev_rudder = plan.rudder_cmd
         return plan.rudder_cmd, plan.speed_cmd

@@ -7,8 +7,11 @@ Definitions (all SI; the evaluation harness converts to km / nm / 10⁻³ rad/m 
   t (the discrete form of ∫|κ| ds / ∫ds; segments shorter than 1 cm are skipped).
 * ``min_range_m``: realised minimum true distance to any target (centre to centre); None without targets.
 * ``min_range_per_target_m``, ``min_dcpa_m``: per target, the realised minimum range, and the minimum
-  *predicted* DCPA over the samples where the CPA still lies ahead (TCPA ≥ 0; the realised minimum range when it
-  never does). ``reference/colregs.md`` asks to keep these two apart.
+  *predicted* DCPA over the samples where the CPA is imminent (0 ≤ TCPA ≤ :data:`IMMINENT_TCPA_S`; the realised
+  minimum range when there is none). Scenarios start on collision courses (DCPA ≈ 0 at t = 0), so a minimum over
+  the whole approach would be ≈ 0 for every controller; restricted to the last two minutes before CPA it measures
+  the passing distance the controller had set up, which is what the paper's "minimum DCPA" compares. The
+  realised minimum range is the ground truth next to it; ``reference/colregs.md`` asks to keep the two apart.
 * ``energy_mj`` from the world's energy meter; ``compliance_rate`` and the per-encounter results from
   :func:`sb3_colregs.colregs.score_episode`.
 """
@@ -21,6 +24,9 @@ import numpy as np
 
 from sb3_colregs.colregs import ColregsConfig, cpa, score_episode
 from sb3_colregs.world.trajectory import Trajectory
+
+#: Look-ahead (s) within which a predicted CPA counts as imminent for ``min_dcpa_m``.
+IMMINENT_TCPA_S: float = 120.0
 
 
 def path_length_and_curvature(position: np.ndarray) -> tuple[float, float]:
@@ -78,7 +84,7 @@ def episode_metrics(
         ranges = np.hypot(rel_pos[..., 0], rel_pos[..., 1])
         dcpa, tcpa = cpa(rel_pos, rel_vel)
         realised = ranges.min(axis=0)
-        ahead = np.where(tcpa >= 0, dcpa, np.inf).min(axis=0)
+        ahead = np.where((tcpa >= 0) & (tcpa <= IMMINENT_TCPA_S), dcpa, np.inf).min(axis=0)
         min_dcpa = np.where(np.isfinite(ahead), ahead, realised)
         out["min_range_m"] = float(realised.min())
         out["min_range_per_target_m"] = realised.tolist()
