@@ -275,6 +275,7 @@ class ColregsNavEnv(gym.Env):
                              else _polyline_length(coordinator.route))
         self.time_limit = spec.time_limit or cfg.time_limit_factor * route_length / cruise + cfg.time_limit_margin
         self._tracker = MultiTargetTracker("cv", meas_std=cfg.radar_std)
+        self._pending_fixes: list[tuple[list[int], np.ndarray, np.ndarray]] = []
         self._next_fix = 0.0
         self._risk_time = 0.0
         self._risk_replanned = np.zeros(world.n_targets, dtype=bool)
@@ -354,18 +355,33 @@ class ColregsNavEnv(gym.Env):
 
     # ------------------------------------------------------------------ internals
     def _radar_fix(self) -> None:
-        """Feed the EKF tracker a noisy position fix of every target in radar range once per radar period."""
+        """Take a noisy radar position fix of every target near the COLREGs range once per radar period.
+
+        The fixes are queued and fused into the EKF tracker only when a prediction is needed (a risk replan):
+        the filter is deterministic given its fixes, so this gives the same estimates as fusing every fix at
+        once, without paying ~0.4 ms per fix on the many steps that never need a prediction.
+        """
         world, cfg = self.world, self.config
         if world.n_targets == 0 or world.time + 1e-9 < self._next_fix:
             return
-        if len(self._tracker):
-            self._tracker.predict(cfg.radar_period)
         seen = np.flatnonzero(world.ranges <= min(cfg.sensor_range, 1.2 * cfg.world.colregs.r_colregs))
         if seen.size:
             pos = world.fleet.position[1:][seen]
             noisy = pos + self.np_random.normal(0.0, cfg.radar_std, pos.shape)
-            self._tracker.update(seen.tolist(), noisy, velocity=world.velocity[1:][seen])
+            self._pending_fixes.append((seen.tolist(), noisy, world.velocity[1:][seen]))
+        else:
+            self._pending_fixes.append(([], np.zeros((0, 2)), np.zeros((0, 2))))
         self._next_fix = world.time + cfg.radar_period
+
+    def _fuse_fixes(self) -> None:
+        """Run the EKF tracker over the queued radar fixes (one predict + update per radar period)."""
+        period = self.config.radar_period
+        for ids, z, vel in self._pending_fixes:
+            if len(self._tracker):
+                self._tracker.predict(period)
+            if ids:
+                self._tracker.update(ids, z, velocity=vel)
+        self._pending_fixes.clear()
 
     def _risk_feedback(self) -> None:
         """Replan around predicted target tracks after a sustained small DCPA (paper Sec. 3.5)."""
@@ -377,6 +393,8 @@ class ColregsNavEnv(gym.Env):
         danger = closing & (world.ranges < cfg.world.colregs.r_colregs) & (world.dcpa < cfg.reward.d_safe)
         danger &= ~self._risk_replanned
         self._risk_time = self._risk_time + cfg.dt if danger.any() else 0.0
+        if self._risk_time >= cfg.risk_replan_time:
+            self._fuse_fixes()
         if self._risk_time >= cfg.risk_replan_time and len(self._tracker):
             ids, pred, _ = self._tracker.predict_positions(cfg.prediction_horizon, cfg.radar_period * 5)
             keep = [k for k, tid in enumerate(ids) if danger[tid]]
