@@ -273,3 +273,18 @@ def test_min_dcpa_metric_uses_the_imminent_approach():
     assert m["min_dcpa_m"][0] == pytest.approx(dcpa[imminent].min(), rel=1e-12)
     assert m["min_dcpa_m"][0] > 300.0  # the early 300 m prediction (TCPA > 120 s) does not count
     assert m["min_range_m"] == pytest.approx(np.hypot(rel_p[:, 0], rel_p[:, 1]).min(), rel=1e-12)
+
+
+def test_leaving_the_area_is_penalised_like_a_collision():
+    spec = ScenarioSpec(
+        name="edge", own_ship=OwnShipSpec(start=(9900.0, 5000.0), heading=0.0, speed=5.0, goal=(1000.0, 5000.0)),
+    )
+    env = ColregsNavEnv(scenario=spec)
+    env.reset(seed=0)
+    for _ in range(100):
+        _, _, term, trunc, info = env.step(np.array([0.0, 1.0]))  # keep heading north, off the chart
+        if term or trunc:
+            break
+    assert term and env.world.out_of_area
+    assert info["reward_terms"]["safety"] == -env.config.reward.c_collision
+    assert info["episode_metrics"]["out_of_area"] and not info["episode_metrics"]["success"]

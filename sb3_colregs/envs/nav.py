@@ -132,8 +132,8 @@ class ColregsNavEnv(gym.Env):
     ## Episode End
 
     Terminated: goal reached (``goal_radius``), collision with a vessel (hull circles touch), grounding, or
-    leaving the area. Truncated: the time limit (the scenario's, else ``time_limit_factor`` × route length /
-    cruise speed + ``time_limit_margin``). At the last step ``info["episode_metrics"]`` holds success,
+    leaving the area (the last three with the collision penalty). Truncated: the time limit (the scenario's,
+    else ``time_limit_factor`` × route length / cruise speed + ``time_limit_margin``). At the last step ``info["episode_metrics"]`` holds success,
     collision, grounding, timeout, path length, mean |curvature|, realised minimum range, minimum DCPA per
     target, energy, the compliance rate and the per-encounter results (:mod:`sb3_colregs.envs.metrics`), and
     ``info["is_success"]`` is set (for SB3's ``EvalCallback``).
@@ -319,7 +319,9 @@ class ColregsNavEnv(gym.Env):
 
         rc = cfg.reward
         at_risk = (world.tcpa > 0) & (world.ranges < cfg.world.colregs.r_colregs)
-        safety = safety_term(rc, collided, world.dcpa, at_risk)
+        # Leaving the area is a failed mission, penalised like a collision: without it, driving off the chart
+        # would end a stream of negative rewards for free (an exploit SAC finds early in training).
+        safety = safety_term(rc, collided or world.out_of_area, world.dcpa, at_risk)
         cog = float(world.fleet.cog[0])
         course_change = wrap_to_pi(cog - self._latched_course) if world.n_targets else self._latched_course
         speed_change = (float(fleet.speed[0]) - self._latched_speed) / np.maximum(self._latched_speed, 0.1)
