@@ -131,12 +131,12 @@ class ColregsNavEnv(gym.Env):
 
     ## Episode End
 
-    Terminated: goal reached (``goal_radius``), collision with a vessel (hull circles touch), grounding, or
-    leaving the area (the last three with the collision penalty). Truncated: the time limit (the scenario's,
-    else ``time_limit_factor`` × route length / cruise speed + ``time_limit_margin``). At the last step ``info["episode_metrics"]`` holds success,
-    collision, grounding, timeout, path length, mean |curvature|, realised minimum range, minimum DCPA per
-    target, energy, the compliance rate and the per-encounter results (:mod:`sb3_colregs.envs.metrics`), and
-    ``info["is_success"]`` is set (for SB3's ``EvalCallback``).
+    Terminated: goal reached (``goal_radius``), collision with a vessel (hull circles touch), grounding, or leaving
+    the area (the last three with the collision penalty). Truncated: the time limit (the scenario's, else
+    ``time_limit_factor`` × route length / cruise speed + ``time_limit_margin``). At the last step
+    ``info["episode_metrics"]`` holds success, collision, grounding, timeout, path length, mean |curvature|,
+    realised minimum range, minimum DCPA per target, energy, the compliance rate and the per-encounter results
+    (:mod:`sb3_colregs.envs.metrics`), and ``info["is_success"]`` is set (for SB3's ``EvalCallback``).
 
     ## Arguments
 

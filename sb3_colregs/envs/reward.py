@@ -3,12 +3,12 @@
 ``R = α·R_safety + β·R_compliance + γ·R_efficiency`` with α = 1.5, β = 1.0, γ = 0.3 (paper defaults).
 
 Safety
-    ``−C_coll`` on a collision with a vessel or land, and on leaving the area (a failed mission: without
-    that penalty, driving off the chart would end a stream of negative rewards for free). Otherwise, for
-    every target at risk (closing, TCPA > 0, inside the COLREGs range), ``−exp(1 − DCPA/D_safe)`` when
-    ``0 ≤ DCPA ≤ D_safe`` and 0 beyond, summed over targets. This is the paper's shape; note ``exp(1 − x)`` is bounded on [0, 1]: each target
-    contributes a value in [−e, −1] inside D_safe (−e at DCPA 0), so the term is bounded by ``−M·e`` for M
-    targets, and it jumps from −1 to 0 when DCPA crosses D_safe (we keep the paper's discontinuity: it marks the
+    ``−C_coll`` on a collision with a vessel or land, and on leaving the area (a failed mission: without that
+    penalty, driving off the chart would end a stream of negative rewards for free). Otherwise, for every target at
+    risk (closing, TCPA > 0, inside the COLREGs range), ``−exp(1 − DCPA/D_safe)`` when ``0 ≤ DCPA ≤ D_safe`` and 0
+    beyond, summed over targets. This is the paper's shape; note ``exp(1 − x)`` is bounded on [0, 1]: each target
+    contributes a value in [−e, −1] inside D_safe (−e at DCPA 0), so the term is bounded by ``−M·e`` for M targets,
+    and it jumps from −1 to 0 when DCPA crosses D_safe (we keep the paper's discontinuity: it marks the
     safe-distance boundary sharply).
 Compliance (per target with a latched role; Δχ = own course change since the role was latched, positive to
 starboard, ΔU/U = relative speed change)
