@@ -140,6 +140,9 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument("--load", default=None, help="start from this checkpoint (.zip of the same --algo)")
     p.add_argument("--demo-episodes", type=int, default=0,
                    help="seed the replay buffer with N noisy route-following episodes (tesac only; off by default)")
+    p.add_argument("--bc-steps", type=int, default=0,
+                   help="behaviour-clone the demonstrations into the actor for N steps before SAC (needs "
+                        "--demo-episodes)")
     p.add_argument("--no-per", action="store_true", help="uniform replay instead of PER (ablation)")
     p.add_argument("--learning-starts", type=int, default=None)
     p.add_argument("--buffer-size", type=int, default=None)
@@ -173,6 +176,8 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         bad("--demo-episodes must be >= 0")
     if args.demo_episodes and (args.n_envs or 1) != 1:
         bad("--demo-episodes needs --n-envs 1")
+    if args.bc_steps < 0 or (args.bc_steps and not args.demo_episodes):
+        bad("--bc-steps must be >= 0 and needs --demo-episodes")
     if args.env_kwargs is not None:
         try:
             args.env_kwargs = json.loads(args.env_kwargs)
@@ -319,6 +324,12 @@ def main(argv: Sequence[str] | None = None) -> Path:
 
         demo_env = gym.make(args.env, **env_kwargs).unwrapped
         demo_stats = seed_replay_buffer(model, demo_env, args.demo_episodes, seed=args.seed + 3_000_000)
+        if args.bc_steps:
+            from sb3_colregs.tesac.demonstrations import pretrain_actor
+
+            losses = pretrain_actor(model, args.bc_steps, batch_size=model.batch_size)
+            demo_stats.update(bc_steps=args.bc_steps, bc_loss_first=losses[0],
+                              bc_loss_last=float(np.mean(losses[-50:])))
         print(f"replay buffer seeded with {demo_stats}")
 
     config = {
@@ -335,6 +346,7 @@ def main(argv: Sequence[str] | None = None) -> Path:
         "curriculum_start": args.curriculum_start,
         "load": args.load,
         "demo_episodes": args.demo_episodes,
+        "bc_steps": args.bc_steps,
         "demonstrations": demo_stats,
         "hyperparams_file": args.hp_path,
         "model_kwargs": {k: (v if isinstance(v, (int, float, str, bool, type(None))) else repr(v))

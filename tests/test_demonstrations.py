@@ -42,3 +42,29 @@ def test_seeded_transitions_are_the_episode_and_sample_back():
     assert batch.observations["nodes"].shape[1:] == env.observation_space["nodes"].shape
     with pytest.raises(ValueError, match="n_episodes"):
         seed_replay_buffer(model, env, 0, seed=0)
+
+
+def test_behaviour_cloning_moves_the_actor_to_the_demonstrated_actions():
+    import torch as th
+
+    from sb3_colregs.tesac.demonstrations import pretrain_actor
+
+    th.manual_seed(0)
+    env = ColregsNavEnv(scenario="static", scenario_kwargs=SHORT)
+    model = TESAC("MultiInputPolicy", DummyVecEnv([lambda: ColregsNavEnv(scenario="static", scenario_kwargs=SHORT)]),
+                  buffer_size=3000, seed=0, device="cpu", policy_kwargs={"net_arch": [32]})
+    seed_replay_buffer(model, env, n_episodes=1, seed=3, rudder_noise=0.0, speed_noise=0.0)
+    buf = model.replay_buffer
+    obs, _ = buf.windows(np.arange(buf.pos), np.zeros(buf.pos, dtype=int))
+    target = th.as_tensor(buf.actions[: buf.pos, 0])
+
+    def mse() -> float:
+        with th.no_grad():
+            return float(((model.actor(model.policy.obs_to_tensor(obs)[0], deterministic=True) - target) ** 2).mean())
+
+    before = mse()
+    losses = pretrain_actor(model, 300, batch_size=64)
+    assert len(losses) == 300
+    assert mse() < before / 3
+    with pytest.raises(ValueError, match="n_steps"):
+        pretrain_actor(model, 0)

@@ -38,6 +38,8 @@ def _one_thread():
         (["--algo", "tesac", "--env-kwargs", "{not json"], "not JSON"),
         (["--algo", "tesac", "--curriculum-start", "2"], "needs --curriculum"),
         (["--algo", "ppo"], "invalid choice"),
+        (["--algo", "tesac", "--bc-steps", "100"], "needs --demo-episodes"),
+        (["--algo", "sac", "--demo-episodes", "2"], "tesac only"),
     ],
 )
 def test_bad_arguments_fail_before_training(argv, message, capsys):

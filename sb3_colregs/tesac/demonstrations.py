@@ -7,7 +7,8 @@ episodes of the D* Lite route-following controller (a proportional heading autop
 heading and cross-track errors, with Gaussian rudder noise) in the replay buffer show it at once. This is not
 in the paper, which does not say how exploration was bootstrapped; it is off by default
 (``python -m sb3_colregs.train --demo-episodes N``), and the transitions are ordinary replay transitions
-(they keep their true rewards and are replayed and prioritised like any other).
+(they keep their true rewards and are replayed and prioritised like any other). :func:`pretrain_actor`
+(``--bc-steps N``) additionally clones the demonstrated actions into the actor before SAC starts.
 """
 
 from __future__ import annotations
@@ -73,3 +74,35 @@ def seed_replay_buffer(
             transitions += 1
         successes += bool(info.get("is_success", False))
     return {"episodes": n_episodes, "transitions": transitions, "success_rate": successes / n_episodes}
+
+
+def pretrain_actor(model: Any, n_steps: int, batch_size: int = 64) -> list[float]:
+    """Behaviour cloning of the actor on the replay buffer's transitions (run right after seeding, when the
+    buffer holds only demonstrations): minimise the squared error between the actor's deterministic action
+    (the tanh-squashed mean) and the stored action.
+
+    Only the actor and its own features extractor are trained; the critics learn from scratch once SAC starts.
+
+    :param model: an SB3 SAC-family model.
+    :param n_steps: gradient steps (>= 1).
+    :param batch_size: minibatch size.
+    :return: the loss of every step.
+    """
+    import torch as th
+
+    if n_steps < 1:
+        raise ValueError(f"n_steps must be >= 1, got {n_steps}")
+    if model.replay_buffer is None or model.replay_buffer.size() == 0:
+        raise ValueError("pretrain_actor needs a seeded replay buffer (see seed_replay_buffer)")
+    model.policy.set_training_mode(True)
+    losses = []
+    for _ in range(n_steps):
+        data = model.replay_buffer.sample(batch_size, env=model._vec_normalize_env)
+        actions = model.actor(data.observations, deterministic=True)
+        loss = th.nn.functional.mse_loss(actions, data.actions)
+        model.actor.optimizer.zero_grad()
+        loss.backward()
+        model.actor.optimizer.step()
+        losses.append(float(loss.item()))
+    model.policy.set_training_mode(False)
+    return losses
