@@ -14,6 +14,12 @@ default: &default
   train_freq: 2
   gradient_steps: 1
   prioritized_replay: true
+  # The own-ship USV reaches its 15 deg/s turn-rate cap from ~6 deg of rudder. SAC's default target entropy
+  # (-dim A = -2) keeps the policy's rudder noise near +-10 deg, under which a stochastic policy cannot hold a
+  # course at all and training settles on spinning in place. A target of -6 (rudder noise well below 1 deg once
+  # tuned) and a small initial entropy coefficient let it learn to hold and change course.
+  target_entropy: -6.0
+  ent_coef: auto_0.01
 
 ColregsStatic-v0:
   <<: *default

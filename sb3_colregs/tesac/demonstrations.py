@@ -78,31 +78,35 @@ def seed_replay_buffer(
 
 def pretrain_actor(model: Any, n_steps: int, batch_size: int = 64) -> list[float]:
     """Behaviour cloning of the actor on the replay buffer's transitions (run right after seeding, when the
-    buffer holds only demonstrations): minimise the squared error between the actor's deterministic action
-    (the tanh-squashed mean) and the stored action.
+    buffer holds only demonstrations): maximise the log-likelihood of the stored actions under the actor's
+    squashed Gaussian, so both its mean and its spread are fitted to the demonstrations. (Fitting the mean
+    alone leaves SAC's initial spread, σ ≈ 1 before the tanh, which saturates the rudder in every direction
+    and undoes the cloning in the first rollouts.)
 
     Only the actor and its own features extractor are trained; the critics learn from scratch once SAC starts.
 
     :param model: an SB3 SAC-family model.
     :param n_steps: gradient steps (>= 1).
     :param batch_size: minibatch size.
-    :return: the loss of every step.
+    :return: the negative log-likelihood of every step.
     """
-    import torch as th
 
     if n_steps < 1:
         raise ValueError(f"n_steps must be >= 1, got {n_steps}")
     if model.replay_buffer is None or model.replay_buffer.size() == 0:
         raise ValueError("pretrain_actor needs a seeded replay buffer (see seed_replay_buffer)")
     model.policy.set_training_mode(True)
+    actor = model.actor
     losses = []
     for _ in range(n_steps):
         data = model.replay_buffer.sample(batch_size, env=model._vec_normalize_env)
-        actions = model.actor(data.observations, deterministic=True)
-        loss = th.nn.functional.mse_loss(actions, data.actions)
-        model.actor.optimizer.zero_grad()
+        mean, log_std, _ = actor.get_action_dist_params(data.observations)
+        dist = actor.action_dist.proba_distribution(mean, log_std)
+        # Clipped demonstration actions sit on ±1, where the inverse tanh diverges.
+        loss = -dist.log_prob(data.actions.clamp(-0.995, 0.995)).mean()
+        actor.optimizer.zero_grad()
         loss.backward()
-        model.actor.optimizer.step()
+        actor.optimizer.step()
         losses.append(float(loss.item()))
     model.policy.set_training_mode(False)
     return losses
