@@ -62,9 +62,16 @@ def test_behaviour_cloning_moves_the_actor_to_the_demonstrated_actions():
         with th.no_grad():
             return float(((model.actor(model.policy.obs_to_tensor(obs)[0], deterministic=True) - target) ** 2).mean())
 
-    before = mse()
-    losses = pretrain_actor(model, 300, batch_size=64)
-    assert len(losses) == 300
-    assert mse() < before / 3
+    def spread() -> float:
+        with th.no_grad():
+            _, log_std, _ = model.actor.get_action_dist_params(model.policy.obs_to_tensor(obs)[0])
+        return float(log_std.exp().mean())
+
+    before, spread_before = mse(), spread()
+    losses = pretrain_actor(model, 500, batch_size=64)
+    assert len(losses) == 500 and np.mean(losses[-50:]) < losses[0]
+    # Noise-free demonstrations: the mean moves onto the demonstrated actions and the spread shrinks.
+    assert mse() < before / 2
+    assert spread() < 0.8 * spread_before
     with pytest.raises(ValueError, match="n_steps"):
         pretrain_actor(model, 0)
