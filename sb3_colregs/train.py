@@ -140,6 +140,8 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument("--load", default=None, help="start from this checkpoint (.zip of the same --algo)")
     p.add_argument("--demo-episodes", type=int, default=0,
                    help="seed the replay buffer with N noisy route-following episodes (tesac only; off by default)")
+    p.add_argument("--critic-warmup", type=int, default=0,
+                   help="critic-only SAC steps on the demonstrations after --bc-steps (needs --demo-episodes)")
     p.add_argument("--bc-steps", type=int, default=0,
                    help="behaviour-clone the demonstrations into the actor for N steps before SAC (needs "
                         "--demo-episodes)")
@@ -178,6 +180,8 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         bad("--demo-episodes needs --n-envs 1")
     if args.bc_steps < 0 or (args.bc_steps and not args.demo_episodes):
         bad("--bc-steps must be >= 0 and needs --demo-episodes")
+    if args.critic_warmup < 0 or (args.critic_warmup and not args.demo_episodes):
+        bad("--critic-warmup must be >= 0 and needs --demo-episodes")
     if args.env_kwargs is not None:
         try:
             args.env_kwargs = json.loads(args.env_kwargs)
@@ -330,6 +334,11 @@ def main(argv: Sequence[str] | None = None) -> Path:
             losses = pretrain_actor(model, args.bc_steps, batch_size=model.batch_size)
             demo_stats.update(bc_steps=args.bc_steps, bc_loss_first=losses[0],
                               bc_loss_last=float(np.mean(losses[-50:])))
+        if args.critic_warmup:
+            from sb3_colregs.tesac.demonstrations import pretrain_critic
+
+            losses = pretrain_critic(model, args.critic_warmup, batch_size=model.batch_size)
+            demo_stats.update(critic_warmup=args.critic_warmup, critic_loss_last=float(np.mean(losses[-50:])))
         print(f"replay buffer seeded with {demo_stats}")
 
     config = {
@@ -347,6 +356,7 @@ def main(argv: Sequence[str] | None = None) -> Path:
         "load": args.load,
         "demo_episodes": args.demo_episodes,
         "bc_steps": args.bc_steps,
+        "critic_warmup": args.critic_warmup,
         "demonstrations": demo_stats,
         "hyperparams_file": args.hp_path,
         "model_kwargs": {k: (v if isinstance(v, (int, float, str, bool, type(None))) else repr(v))

@@ -110,3 +110,42 @@ def pretrain_actor(model: Any, n_steps: int, batch_size: int = 64) -> list[float
         losses.append(float(loss.item()))
     model.policy.set_training_mode(False)
     return losses
+
+
+def pretrain_critic(model: Any, n_steps: int, batch_size: int = 64) -> list[float]:
+    """Policy evaluation of the (cloned) actor on the replay buffer before SAC starts: SAC's critic update and
+    target-network averaging, with the actor and the entropy coefficient frozen.
+
+    Without it the first actor updates follow a random critic and undo the cloning within a few hundred steps.
+
+    :param model: an SB3 SAC-family model.
+    :param n_steps: gradient steps (>= 1).
+    :param batch_size: minibatch size.
+    :return: the critic loss of every step.
+    """
+    import torch as th
+    from stable_baselines3.common.utils import polyak_update
+
+    if n_steps < 1:
+        raise ValueError(f"n_steps must be >= 1, got {n_steps}")
+    if model.replay_buffer is None or model.replay_buffer.size() == 0:
+        raise ValueError("pretrain_critic needs a seeded replay buffer (see seed_replay_buffer)")
+    model.policy.set_training_mode(True)
+    ent_coef = th.exp(model.log_ent_coef.detach()) if model.log_ent_coef is not None else model.ent_coef_tensor
+    losses = []
+    for _ in range(n_steps):
+        data = model.replay_buffer.sample(batch_size, env=model._vec_normalize_env)
+        with th.no_grad():
+            next_actions, next_log_prob = model.actor.action_log_prob(data.next_observations)
+            next_q = th.cat(model.critic_target(data.next_observations, next_actions), dim=1)
+            next_q = th.min(next_q, dim=1, keepdim=True)[0] - ent_coef * next_log_prob.reshape(-1, 1)
+            target = data.rewards + (1 - data.dones) * model.gamma * next_q
+        current = model.critic(data.observations, data.actions)
+        loss = 0.5 * sum(th.nn.functional.mse_loss(q, target) for q in current)
+        model.critic.optimizer.zero_grad()
+        loss.backward()
+        model.critic.optimizer.step()
+        polyak_update(model.critic.parameters(), model.critic_target.parameters(), model.tau)
+        losses.append(float(loss.item()))
+    model.policy.set_training_mode(False)
+    return losses
