@@ -75,3 +75,21 @@ def test_behaviour_cloning_moves_the_actor_to_the_demonstrated_actions():
     assert spread() < 0.8 * spread_before
     with pytest.raises(ValueError, match="n_steps"):
         pretrain_actor(model, 0)
+
+
+def test_critic_warmup_leaves_the_actor_and_fits_the_critic():
+    import torch as th
+
+    from sb3_colregs.tesac.demonstrations import pretrain_critic
+
+    th.manual_seed(0)
+    env = ColregsNavEnv(scenario="static", scenario_kwargs=SHORT)
+    model = TESAC("MultiInputPolicy", DummyVecEnv([lambda: ColregsNavEnv(scenario="static", scenario_kwargs=SHORT)]),
+                  buffer_size=3000, seed=0, device="cpu", policy_kwargs={"net_arch": [32]})
+    seed_replay_buffer(model, env, n_episodes=1, seed=3)
+    actor_before = [p.detach().clone() for p in model.actor.parameters()]
+    target_before = [p.detach().clone() for p in model.critic_target.parameters()]
+    losses = pretrain_critic(model, 200, batch_size=64)
+    assert all(th.equal(a, b) for a, b in zip(actor_before, model.actor.parameters()))
+    assert any(not th.equal(a, b) for a, b in zip(target_before, model.critic_target.parameters()))
+    assert np.mean(losses[-20:]) < np.mean(losses[:20])
