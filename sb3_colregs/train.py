@@ -140,6 +140,9 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument("--load", default=None, help="start from this checkpoint (.zip of the same --algo)")
     p.add_argument("--demo-episodes", type=int, default=0,
                    help="seed the replay buffer with N noisy route-following episodes (tesac only; off by default)")
+    p.add_argument("--bc-alpha", type=float, default=None,
+                   help="TD3+BC-style actor regulariser towards the demonstrations with this α (e.g. 2.5; needs "
+                        "--demo-episodes)")
     p.add_argument("--critic-warmup", type=int, default=0,
                    help="critic-only SAC steps on the demonstrations after --bc-steps (needs --demo-episodes)")
     p.add_argument("--bc-steps", type=int, default=0,
@@ -180,6 +183,8 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         bad("--demo-episodes needs --n-envs 1")
     if args.bc_steps < 0 or (args.bc_steps and not args.demo_episodes):
         bad("--bc-steps must be >= 0 and needs --demo-episodes")
+    if args.bc_alpha is not None and (args.bc_alpha <= 0 or not args.demo_episodes):
+        bad("--bc-alpha must be > 0 and needs --demo-episodes")
     if args.critic_warmup < 0 or (args.critic_warmup and not args.demo_episodes):
         bad("--critic-warmup must be >= 0 and needs --demo-episodes")
     if args.env_kwargs is not None:
@@ -240,6 +245,8 @@ def resolve_model_kwargs(args: argparse.Namespace) -> tuple[dict[str, Any], int,
         }
         if args.no_per:
             model_kwargs["prioritized_replay"] = False
+        if args.bc_alpha is not None:
+            model_kwargs["bc_alpha"] = args.bc_alpha
         model_kwargs["_preset"] = preset_name
     else:
         model_kwargs = hp
@@ -357,6 +364,7 @@ def main(argv: Sequence[str] | None = None) -> Path:
         "demo_episodes": args.demo_episodes,
         "bc_steps": args.bc_steps,
         "critic_warmup": args.critic_warmup,
+        "bc_alpha": args.bc_alpha,
         "demonstrations": demo_stats,
         "hyperparams_file": args.hp_path,
         "model_kwargs": {k: (v if isinstance(v, (int, float, str, bool, type(None))) else repr(v))

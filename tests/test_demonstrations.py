@@ -93,3 +93,25 @@ def test_critic_warmup_leaves_the_actor_and_fits_the_critic():
     assert all(th.equal(a, b) for a, b in zip(actor_before, model.actor.parameters()))
     assert any(not th.equal(a, b) for a, b in zip(target_before, model.critic_target.parameters()))
     assert np.mean(losses[-20:]) < np.mean(losses[:20])
+
+
+def test_bc_regulariser_trains_and_stays_out_of_checkpoints(tmp_path):
+    from stable_baselines3 import SAC
+
+    with pytest.raises(ValueError, match="bc_alpha"):
+        TESAC("MultiInputPolicy", ColregsNavEnv(scenario="static", scenario_kwargs=SHORT), bc_alpha=-1.0)
+    with pytest.raises(ValueError, match="prioritized_replay"):
+        TESAC("MultiInputPolicy", ColregsNavEnv(scenario="static", scenario_kwargs=SHORT), bc_alpha=2.5,
+              prioritized_replay=False)
+    make = [lambda: ColregsNavEnv(scenario="static", scenario_kwargs=SHORT)]
+    model = TESAC("MultiInputPolicy", DummyVecEnv(make), bc_alpha=2.5, buffer_size=3000, learning_starts=10,
+                  seed=0, device="cpu", policy_kwargs={"net_arch": [16]})
+    stats = seed_replay_buffer(model, ColregsNavEnv(scenario="static", scenario_kwargs=SHORT), 1, seed=3)
+    assert model.demo_buffer.size() == stats["transitions"] == model.replay_buffer.size()
+    model.learn(60)
+    assert model.logger.name_to_value["train/bc_loss"] >= 0.0
+    model.save(tmp_path / "m.zip")
+    loaded = SAC.load(tmp_path / "m.zip", buffer_size=1)
+    assert not hasattr(loaded, "demo_buffer") or loaded.demo_buffer is None
+    obs = make[0]().reset(seed=1)[0]
+    np.testing.assert_array_equal(model.predict(obs, deterministic=True)[0], loaded.predict(obs, deterministic=True)[0])

@@ -39,6 +39,8 @@ def _one_thread():
         (["--algo", "tesac", "--curriculum-start", "2"], "needs --curriculum"),
         (["--algo", "ppo"], "invalid choice"),
         (["--algo", "tesac", "--bc-steps", "100"], "needs --demo-episodes"),
+        (["--algo", "tesac", "--bc-alpha", "2.5"], "needs --demo-episodes"),
+        (["--algo", "tesac", "--critic-warmup", "10"], "needs --demo-episodes"),
         (["--algo", "sac", "--demo-episodes", "2"], "tesac only"),
     ],
 )

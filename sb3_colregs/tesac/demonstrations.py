@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from sb3_colregs.envs.nav import ColregsNavEnv
+from sb3_colregs.tesac.buffers import FrameReplayBuffer
 
 
 def guidance_action(
@@ -56,7 +57,8 @@ def seed_replay_buffer(
     if buffer is None or getattr(buffer, "n_envs", 1) != 1:
         raise ValueError("seed_replay_buffer needs a model with a replay buffer for one env (n_envs == 1)")
     rng = np.random.default_rng(seed)
-    transitions, successes = 0, 0
+    steps: list[tuple[Any, ...]] = []
+    successes = 0
     for i in range(n_episodes):
         obs, _ = env.reset(seed=seed + i)
         done = False
@@ -66,13 +68,18 @@ def seed_replay_buffer(
             next_obs, reward, terminated, truncated, info = env.step(action)
             done = terminated or truncated
             info = dict(info, **{"TimeLimit.truncated": truncated and not terminated})
-            buffer.add(
-                {k: v[None] for k, v in obs.items()}, {k: v[None] for k, v in next_obs.items()},
-                model.policy.scale_action(action)[None], np.array([reward]), np.array([done]), [info],
-            )
+            steps.append(({k: v[None] for k, v in obs.items()}, {k: v[None] for k, v in next_obs.items()},
+                          model.policy.scale_action(action)[None], np.array([reward]), np.array([done]), [info]))
             obs = next_obs
-            transitions += 1
         successes += bool(info.get("is_success", False))
+    # A separate copy for an actor regulariser (TESAC's ``bc_alpha``): the main buffer overwrites it in time.
+    demo = FrameReplayBuffer(len(steps), buffer.observation_space, buffer.action_space, device=buffer.device,
+                             n_envs=1, seed=seed)
+    for step in steps:
+        buffer.add(*step)
+        demo.add(*step)
+    model.demo_buffer = demo
+    transitions = len(steps)
     return {"episodes": n_episodes, "transitions": transitions, "success_rate": successes / n_episodes}
 
 

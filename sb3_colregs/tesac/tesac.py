@@ -50,6 +50,9 @@ class TESAC(SAC):
     :param per_eps: ε > 0 added to |δ|.
     :param per_level_floors: priority floors for ``info["per_level"]`` 0, 1, 2, as multiples of the running
         mean TD priority (default ``(0, 2, 5)``).
+    :param bc_alpha: None (default, plain SAC actor loss) or α > 0 of a TD3+BC-style actor regulariser towards the
+        transitions in :attr:`demo_buffer` (filled by :func:`sb3_colregs.tesac.demonstrations.seed_replay_buffer`;
+        TD3+BC uses 2.5). Not in the paper; an option for bootstrapping from demonstrations.
 
     ``replay_buffer_class`` may be a subclass of the buffer the flag selects; ``replay_buffer_kwargs`` are
     passed on (a ``seed`` for the buffer's generator defaults to ``seed``).
@@ -88,8 +91,15 @@ class TESAC(SAC):
         per_beta0: float = 0.4,
         per_eps: float = 1e-6,
         per_level_floors: tuple[float, float, float] = DEFAULT_LEVEL_FLOORS,
+        bc_alpha: float | None = None,
         _init_setup_model: bool = True,
     ) -> None:
+        if bc_alpha is not None and not (isinstance(bc_alpha, (int, float)) and np.isfinite(bc_alpha) and bc_alpha > 0):
+            raise ValueError(f"bc_alpha must be None or a finite number > 0, got {bc_alpha!r}")
+        if bc_alpha is not None and not prioritized_replay:
+            raise ValueError("bc_alpha needs prioritized_replay=True (the uniform ablation is exactly SAC.train)")
+        self.bc_alpha = None if bc_alpha is None else float(bc_alpha)
+        self.demo_buffer: FrameReplayBuffer | None = None
         if not isinstance(prioritized_replay, bool):
             raise ValueError(f"prioritized_replay must be a bool, got {prioritized_replay!r}")
         validate_per_params(per_alpha, per_beta0, per_eps, per_level_floors, prefix="per_")
@@ -153,6 +163,10 @@ class TESAC(SAC):
         """:return: the current IS exponent, ``β0 + (1 − β0) · (1 − progress_remaining)``."""
         return self.per_beta0 + (1.0 - self.per_beta0) * (1.0 - float(self._current_progress_remaining))
 
+    def _excluded_save_params(self) -> list[str]:
+        # The demonstration copy is training-time data like the replay buffer (saved separately if at all).
+        return [*super()._excluded_save_params(), "demo_buffer"]
+
     def train(self, gradient_steps: int, batch_size: int = 64) -> None:
         """SAC's update; with PER the critic loss is IS-weighted and priorities follow the TD errors.
 
@@ -175,6 +189,7 @@ class TESAC(SAC):
         self._update_learning_rate(optimizers)
 
         ent_coef_losses, ent_coefs, actor_losses, critic_losses, td_means = [], [], [], [], []
+        bc_losses: list[float] = []
         for gradient_step in range(gradient_steps):
             replay_data = buffer.sample(batch_size, env=self._vec_normalize_env)
             assert replay_data.weights is not None and replay_data.indices is not None
@@ -226,6 +241,13 @@ class TESAC(SAC):
             q_values_pi = th.cat(self.critic(replay_data.observations, actions_pi), dim=1)
             min_qf_pi, _ = th.min(q_values_pi, dim=1, keepdim=True)
             actor_loss = (ent_coef * log_prob - min_qf_pi).mean()
+            if self.bc_alpha is not None and self.demo_buffer is not None:
+                # TD3+BC-style regulariser (Fujimoto & Gu 2021): the SAC term scaled by α/mean|Q| plus the squared
+                # error to demonstrated actions, so the actor improves on the demonstrations without leaving them.
+                demo = self.demo_buffer.sample(batch_size, env=self._vec_normalize_env)
+                bc_loss = th.nn.functional.mse_loss(self.actor(demo.observations, deterministic=True), demo.actions)
+                actor_loss = self.bc_alpha / min_qf_pi.abs().mean().detach().clamp(min=1e-6) * actor_loss + bc_loss
+                bc_losses.append(bc_loss.item())
             actor_losses.append(actor_loss.item())
             self.actor.optimizer.zero_grad()
             actor_loss.backward()
@@ -244,6 +266,8 @@ class TESAC(SAC):
         self.logger.record("train/per_td_error", np.mean(td_means))
         if len(ent_coef_losses) > 0:
             self.logger.record("train/ent_coef_loss", np.mean(ent_coef_losses))
+        if bc_losses:
+            self.logger.record("train/bc_loss", np.mean(bc_losses))
 
     def learn(
         self: SelfTESAC,
