@@ -245,7 +245,7 @@ def resolve_model_kwargs(args: argparse.Namespace) -> tuple[dict[str, Any], int,
         }
         if args.no_per:
             model_kwargs["prioritized_replay"] = False
-        if args.bc_alpha is not None:
+        if getattr(args, "bc_alpha", None) is not None:  # tune and zoo build a Namespace without it
             model_kwargs["bc_alpha"] = args.bc_alpha
         model_kwargs["_preset"] = preset_name
     else:

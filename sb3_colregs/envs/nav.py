@@ -271,8 +271,7 @@ class ColregsNavEnv(gym.Env):
             msg = f"scenario {spec.name!r} (seed {seed}): no route from the start to the goal: {exc}"
             raise ValueError(msg) from exc
         self.world, self.coordinator, self.scenario_spec = world, coordinator, spec
-        route_length = float(coordinator.route_length if hasattr(coordinator, "route_length")
-                             else _polyline_length(coordinator.route))
+        route_length = _polyline_length(coordinator.route)
         self.time_limit = spec.time_limit or cfg.time_limit_factor * route_length / cruise + cfg.time_limit_margin
         self._tracker = MultiTargetTracker("cv", meas_std=cfg.radar_std)
         self._pending_fixes: list[tuple[list[int], np.ndarray, np.ndarray]] = []
