@@ -1,1 +1,34 @@
-"""envs subpackage."""
+"""Gymnasium environments, scenarios, observations, reward and episode metrics.
+
+Names are imported lazily (``sb3_colregs.world`` imports the scenario specs from here, and the env imports the
+world, so eager imports would be circular).
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+_LAZY = {
+    "ColregsNavEnv": "sb3_colregs.envs.nav",
+    "NavConfig": "sb3_colregs.envs.nav",
+    "RewardConfig": "sb3_colregs.envs.reward",
+    "ObservationBuilder": "sb3_colregs.envs.observation",
+    "ScenarioSpec": "sb3_colregs.envs.scenarios",
+    "OwnShipSpec": "sb3_colregs.envs.scenarios",
+    "TargetSpec": "sb3_colregs.envs.scenarios",
+    "IslandSpec": "sb3_colregs.envs.scenarios",
+    "CurrentSpec": "sb3_colregs.envs.scenarios",
+    "VortexSpec": "sb3_colregs.envs.scenarios",
+    "GENERATORS": "sb3_colregs.envs.generators",
+    "generate": "sb3_colregs.envs.generators",
+    "edge_features": "sb3_colregs.envs.graph_features",
+    "episode_metrics": "sb3_colregs.envs.metrics",
+}
+__all__ = sorted(_LAZY)
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'sb3_colregs.envs' has no attribute {name!r}")
