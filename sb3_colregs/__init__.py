@@ -11,10 +11,11 @@ subprocess (forkserver/spawn) workers that only ``import sb3_colregs``. Heavy le
 
 from __future__ import annotations
 
-import importlib
 from typing import Any
 
 from gymnasium.envs.registration import register, registry
+
+from sb3_colregs._lazy import lazy_getattr
 
 __version__ = "0.1.0"
 
@@ -38,7 +39,4 @@ _LAZY = {
 __all__ = ["TESAC", "TEFeaturesExtractor", "__version__"]
 
 
-def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        return getattr(importlib.import_module(_LAZY[name]), name)
-    raise AttributeError(f"module 'sb3_colregs' has no attribute {name!r}")
+__getattr__ = lazy_getattr("sb3_colregs", _LAZY)

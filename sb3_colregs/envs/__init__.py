@@ -6,8 +6,7 @@ world, so eager imports would be circular).
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from sb3_colregs._lazy import lazy_getattr
 
 _LAZY = {
     "ColregsNavEnv": "sb3_colregs.envs.nav",
@@ -28,7 +27,4 @@ _LAZY = {
 __all__ = sorted(_LAZY)
 
 
-def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        return getattr(importlib.import_module(_LAZY[name]), name)
-    raise AttributeError(f"module 'sb3_colregs.envs' has no attribute {name!r}")
+__getattr__ = lazy_getattr("sb3_colregs.envs", _LAZY)

@@ -5,8 +5,7 @@ Names are imported lazily (the World needs the scenario specs of ``sb3_colregs.e
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from sb3_colregs._lazy import lazy_getattr
 
 _LAZY = {
     "World": "sb3_colregs.world.world",
@@ -29,7 +28,4 @@ _LAZY = {
 __all__ = sorted(_LAZY)
 
 
-def __getattr__(name: str) -> Any:
-    if name in _LAZY:
-        return getattr(importlib.import_module(_LAZY[name]), name)
-    raise AttributeError(f"module 'sb3_colregs.world' has no attribute {name!r}")
+__getattr__ = lazy_getattr("sb3_colregs.world", _LAZY)
