@@ -115,3 +115,23 @@ def test_bc_regulariser_trains_and_stays_out_of_checkpoints(tmp_path):
     assert not hasattr(loaded, "demo_buffer") or loaded.demo_buffer is None
     obs = make[0]().reset(seed=1)[0]
     np.testing.assert_array_equal(model.predict(obs, deterministic=True)[0], loaded.predict(obs, deterministic=True)[0])
+
+
+def test_pre_tanh_inverts_the_squashing_and_keeps_its_gradient_at_saturation():
+    import torch as th
+
+    from sb3_colregs.tesac.tesac import DEMO_ACTION_BOUND, pre_tanh
+
+    x = th.linspace(-2.5, 2.5, 11)
+    assert th.allclose(pre_tanh(th.tanh(x)), x, atol=1e-5)
+    # Clipped demonstrations (±1) map to the bound's atanh, not to ±inf.
+    edge = pre_tanh(th.tensor([-1.0, 1.0]))
+    assert th.allclose(edge, th.tensor([-1.0, 1.0]) * 0.5 * np.log((1 + DEMO_ACTION_BOUND) / (1 - DEMO_ACTION_BOUND)))
+    # A saturated actor mean (10 before the tanh) against a demonstrated action 0: the squared error after the tanh
+    # has gradient 2·tanh(10)·(1 − tanh²(10)) ≈ 8e-9, the pre-tanh one 2·10 = 20 (closed forms).
+    mean = th.tensor([10.0], requires_grad=True)
+    th.nn.functional.mse_loss(th.tanh(mean), th.zeros(1)).backward()
+    assert abs(mean.grad.item()) < 1e-7
+    mean.grad = None
+    th.nn.functional.mse_loss(mean, pre_tanh(th.zeros(1))).backward()
+    assert mean.grad.item() == pytest.approx(20.0)

@@ -38,6 +38,20 @@ from sb3_colregs.tesac.buffers import (
 SelfTESAC = TypeVar("SelfTESAC", bound="TESAC")
 
 
+#: Demonstrated actions clipped to ±1 (a saturated rudder) are pulled inside this bound before the inverse tanh,
+#: which diverges at ±1; atanh(0.995) ≈ 3.0, a mean well into saturation. Same bound as ``pretrain_actor``.
+DEMO_ACTION_BOUND = 0.995
+
+
+def pre_tanh(actions: th.Tensor) -> th.Tensor:
+    """Inverse of SAC's tanh squashing, ``atanh(clip(a, ±DEMO_ACTION_BOUND))``.
+
+    :param actions: actions in [−1, 1].
+    :return: the Gaussian-space values whose tanh are the (clipped) actions.
+    """
+    return th.atanh(actions.clamp(-DEMO_ACTION_BOUND, DEMO_ACTION_BOUND))
+
+
 class TESAC(SAC):
     """Soft Actor-Critic with prioritized replay of windowed graph observations.
 
@@ -52,7 +66,9 @@ class TESAC(SAC):
         mean TD priority (default ``(0, 2, 5)``).
     :param bc_alpha: None (default, plain SAC actor loss) or α > 0 of a TD3+BC-style actor regulariser towards the
         transitions in :attr:`demo_buffer` (filled by :func:`sb3_colregs.tesac.demonstrations.seed_replay_buffer`;
-        TD3+BC uses 2.5). Not in the paper; an option for bootstrapping from demonstrations.
+        TD3+BC uses 2.5). The squared error is measured on the actor's pre-tanh mean against
+        :func:`pre_tanh` of the demonstrated actions, so it keeps pulling when the actor saturates. Not in the paper;
+        an option for bootstrapping from demonstrations.
 
     ``replay_buffer_class`` may be a subclass of the buffer the flag selects; ``replay_buffer_kwargs`` are
     passed on (a ``seed`` for the buffer's generator defaults to ``seed``).
@@ -244,8 +260,11 @@ class TESAC(SAC):
             if self.bc_alpha is not None and self.demo_buffer is not None:
                 # TD3+BC-style regulariser (Fujimoto & Gu 2021): the SAC term scaled by α/mean|Q| plus the squared
                 # error to demonstrated actions, so the actor improves on the demonstrations without leaving them.
+                # The error is taken before the tanh squashing: after it, its gradient vanishes once the actor
+                # saturates (1 − tanh² → 0), which is exactly where SAC drove the rudder (README, run 6).
                 demo = self.demo_buffer.sample(batch_size, env=self._vec_normalize_env)
-                bc_loss = th.nn.functional.mse_loss(self.actor(demo.observations, deterministic=True), demo.actions)
+                demo_mean, _, _ = self.actor.get_action_dist_params(demo.observations)
+                bc_loss = th.nn.functional.mse_loss(demo_mean, pre_tanh(demo.actions))
                 actor_loss = self.bc_alpha / min_qf_pi.abs().mean().detach().clamp(min=1e-6) * actor_loss + bc_loss
                 bc_losses.append(bc_loss.item())
             actor_losses.append(actor_loss.item())
