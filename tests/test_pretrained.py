@@ -1,0 +1,64 @@
+"""The shipped checkpoints: lookup, cards, loading with plain SB3, and the stage-1 policy doing its task."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import sb3_colregs  # noqa: F401  (registers the envs)
+from sb3_colregs.evaluation.runner import episode_seed
+from sb3_colregs.pretrained import available, card, checkpoint_path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_lookup_and_unknown_name():
+    assert "tesac_static_cpu" in available()
+    assert checkpoint_path("tesac_static_cpu").stat().st_size < 5_000_000  # "a few MB at most"
+    with pytest.raises(ValueError, match="tesac_static_cpu"):
+        checkpoint_path("no_such_model")
+
+
+def test_card_names_a_reproducible_command():
+    c = card("tesac_static_cpu")
+    assert c["env"] == "ColregsStatic-v0" and c["preset"] == "cpu"
+    hp = c["train_command"].split("--hyperparams ")[1].split()[0]
+    assert (ROOT / hp).is_file()
+    assert c["eval_episodes"] >= 200 and c["eval_result"]["success_rate_pct"]["mean"] >= 90.0
+
+
+def test_plain_sac_load_matches_tesac_load():
+    from stable_baselines3 import SAC
+
+    from sb3_colregs import TESAC
+
+    env = gym.make("ColregsStatic-v0")
+    obs, _ = env.reset(seed=7)
+    plain = SAC.load(checkpoint_path("tesac_static_cpu"), buffer_size=1, device="cpu")
+    te = TESAC.load(checkpoint_path("tesac_static_cpu"), buffer_size=1, device="cpu")
+    assert plain.observation_space == env.observation_space
+    for _ in range(5):
+        a_plain, _ = plain.predict(obs, deterministic=True)
+        a_te, _ = te.predict(obs, deterministic=True)
+        np.testing.assert_array_equal(a_plain, a_te)
+        obs, *_ = env.step(a_plain)
+
+
+@pytest.mark.parametrize(("seed", "episode"), [(100, 0), (104, 39)])
+def test_stage1_policy_reaches_the_goal_on_held_out_episodes(seed, episode):
+    """Two of the 200 held-out evaluation episodes in the card (same reset seeds as the harness)."""
+    from stable_baselines3 import SAC
+
+    model = SAC.load(checkpoint_path("tesac_static_cpu"), buffer_size=1, device="cpu")
+    env = gym.make("ColregsStatic-v0")
+    obs, _ = env.reset(seed=episode_seed(seed, episode))
+    done = False
+    while not done:
+        action, _ = model.predict(obs, deterministic=True)
+        obs, _, terminated, truncated, info = env.step(action)
+        done = terminated or truncated
+    metrics = info["episode_metrics"]
+    assert metrics["success"] and not metrics["collision"] and not metrics["grounding"]
