@@ -12,13 +12,41 @@ SHORT = {"route_length": [1500.0, 2000.0], "n_islands": 1}
 
 
 def test_guidance_action_steers_towards_the_route():
+    import math
+
+    from sb3_colregs.control.steering import HeadingController
+
     env = ColregsNavEnv(scenario="static", scenario_kwargs=SHORT)
     env.reset(seed=0)
-    g = env.guidance
-    a = guidance_action(env)
-    # rudder = 2·heading_error − 0.002·cte, clipped; a positive heading error means "turn to starboard".
-    assert a[0] == pytest.approx(np.clip(2.0 * g.heading_error - 0.002 * g.cross_track_error, -1, 1), abs=1e-6)
+    g, fleet, p = env.guidance, env.world.fleet, env.own_params
+    a = guidance_action(env, lookahead=200.0)
+    # Line of sight: heading command = route course − atan(cte / 200 m), then the baselines' heading cascade.
+    psi_d = float(fleet.heading[0]) + g.heading_error - math.atan2(g.cross_track_error, 200.0)
+    expected = HeadingController(p).rudder(psi_d, float(fleet.heading[0]), float(fleet.yaw_rate[0]),
+                                           float(fleet.speed[0])) / p.delta_max
+    assert a[0] == pytest.approx(float(np.clip(expected, -1, 1)), abs=1e-6)
     assert a[1] == 0.0
+    with pytest.raises(ValueError, match="lookahead"):
+        guidance_action(env, lookahead=0.0)
+
+
+def test_guidance_controller_holds_the_route_without_a_limit_cycle():
+    """The demonstrator must be well damped: a proportional heading law without yaw-rate feedback weaved at
+    ±15°/s with full rudder on this plant (and the policy cloned from it weaved too)."""
+    env = ColregsNavEnv(scenario="static", scenario_kwargs=SHORT)
+    env.reset(seed=2)
+    rates, rudders, done, info = [], [], False, {}
+    while not done:
+        action = guidance_action(env)
+        _, _, terminated, truncated, info = env.step(action)
+        done = terminated or truncated
+        rates.append(float(env.world.fleet.yaw_rate[0]))
+        rudders.append(float(action[0]))
+    assert info["episode_metrics"]["success"]
+    steady = np.abs(np.degrees(rates[60:]))
+    # On a straight leg the yaw rate of a damped loop decays to ~0; a limit cycle keeps it near the 15°/s cap.
+    assert np.median(steady) < 0.5
+    assert np.mean(np.abs(rudders[60:])) < 0.1
 
 
 def test_seeded_transitions_are_the_episode_and_sample_back():

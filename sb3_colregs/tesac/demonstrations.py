@@ -3,8 +3,8 @@
 Why: the own-ship USV turns at up to 15°/s and its rudder saturates that rate from about 6°; with SAC's
 uniform random warm-up actions (``learning_starts``) and a 10 s yaw time constant, the ship only ever spins in
 place, and on 2 CPU cores the critic takes hours to discover that holding a small rudder makes progress. A few
-episodes of the D* Lite route-following controller (a proportional heading autopilot on the coordinator's
-heading and cross-track errors, with Gaussian rudder noise) in the replay buffer show it at once. This is not
+episodes of the D* Lite route-following controller (line-of-sight guidance on the coordinator's route and the
+baselines' damped heading controller, with Gaussian rudder noise) in the replay buffer show it at once. This is not
 in the paper, which does not say how exploration was bootstrapped; it is off by default
 (``python -m sb3_colregs.train --demo-episodes N``), and the transitions are ordinary replay transitions
 (they keep their true rewards and are replayed and prioritised like any other). :func:`pretrain_actor`
@@ -13,28 +13,41 @@ in the paper, which does not say how exploration was bootstrapped; it is off by 
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
 
+from sb3_colregs.control.steering import HeadingController
 from sb3_colregs.envs.nav import ColregsNavEnv
 from sb3_colregs.tesac.buffers import FrameReplayBuffer
 
 
-def guidance_action(
-    env: ColregsNavEnv, heading_gain: float = 2.0, cte_gain: float = 0.002, speed: float = 0.0
-) -> np.ndarray:
-    """Route-following action: rudder ∝ heading error − cross-track error (both from the coordinator).
+def guidance_action(env: ColregsNavEnv, lookahead: float = 200.0, speed: float = 0.0) -> np.ndarray:
+    """Route-following action: line-of-sight heading on the coordinator's route, steered by the damped
+    heading → turn-rate → rudder cascade of the classical baselines.
 
-    :param env: a reset :class:`ColregsNavEnv` (uses ``env.guidance``).
-    :param heading_gain: rudder fraction per rad of heading error.
-    :param cte_gain: rudder fraction per m of cross-track error (+ = starboard of the route, so steer to port).
+    Heading command ``ψ_d = route course − atan(cte / lookahead)`` (cte + = starboard of the route, so steer to
+    port), rudder from :class:`~sb3_colregs.control.steering.HeadingController`. The cascade feeds back the yaw
+    rate; a proportional law on the heading error alone would limit-cycle on this plant (T ≈ 10 s of yaw lag,
+    turn-rate cap from ~6° of rudder): the first version of this controller did, weaving ±15°/s at full rudder
+    with a ~14 s period, and the policy cloned from it weaved too.
+
+    :param env: a reset :class:`ColregsNavEnv` (uses ``env.guidance`` and the own ship's state).
+    :param lookahead: LOS look-ahead distance in m (> 0).
     :param speed: speed action in [−1, 1] (0 = mid-range speed).
     :return: the action in [−1, 1]².
     """
+    if not lookahead > 0:
+        raise ValueError(f"lookahead must be > 0 (m), got {lookahead!r}")
     g = env.guidance
-    rudder = heading_gain * g.heading_error - cte_gain * g.cross_track_error
-    return np.array([np.clip(rudder, -1.0, 1.0), speed], dtype=np.float32)
+    fleet = env.world.fleet
+    heading = float(fleet.heading[0])
+    heading_cmd = heading + g.heading_error - math.atan2(g.cross_track_error, lookahead)
+    params = env.own_params
+    ctrl = HeadingController(params)
+    rudder = float(ctrl.rudder(heading_cmd, heading, float(fleet.yaw_rate[0]), float(fleet.speed[0])))
+    return np.array([np.clip(rudder / params.delta_max, -1.0, 1.0), speed], dtype=np.float32)
 
 
 def seed_replay_buffer(
