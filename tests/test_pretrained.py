@@ -16,18 +16,29 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_lookup_and_unknown_name():
-    assert "tesac_static_cpu" in available()
+    assert {"tesac_static_cpu", "tesac_dynamic_cpu"} <= set(available())
     assert checkpoint_path("tesac_static_cpu").stat().st_size < 5_000_000  # "a few MB at most"
     with pytest.raises(ValueError, match="tesac_static_cpu"):
         checkpoint_path("no_such_model")
 
 
-def test_card_names_a_reproducible_command():
+@pytest.mark.parametrize("name", ["tesac_static_cpu", "tesac_dynamic_cpu"])
+def test_card_names_a_reproducible_command(name):
+    c = card(name)
+    assert c["name"] == name and c["preset"] == "cpu"
+    assert c["train_command"].startswith("python -m sb3_colregs.train --algo tesac")
+    # Every file the command reads is in the repository (a hyperparameter file, a checkpoint to start from).
+    for flag in ("--hyperparams", "--load"):
+        if flag in c["train_command"]:
+            assert (ROOT / c["train_command"].split(flag + " ")[1].split()[0]).is_file()
+    assert c["eval_episodes"] >= 100 and 0.0 <= c["eval_result"]["success_rate_pct"]["mean"] <= 100.0
+
+
+def test_stage1_card_meets_the_target():
+    """Issue target: >= 90 % success on 200 held-out ColregsStatic-v0 episodes."""
     c = card("tesac_static_cpu")
-    assert c["env"] == "ColregsStatic-v0" and c["preset"] == "cpu"
-    hp = c["train_command"].split("--hyperparams ")[1].split()[0]
-    assert (ROOT / hp).is_file()
-    assert c["eval_episodes"] >= 200 and c["eval_result"]["success_rate_pct"]["mean"] >= 90.0
+    assert c["env"] == "ColregsStatic-v0" and c["eval_episodes"] >= 200
+    assert c["eval_result"]["success_rate_pct"]["mean"] >= 90.0
 
 
 def test_plain_sac_load_matches_tesac_load():
