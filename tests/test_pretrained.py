@@ -73,3 +73,24 @@ def test_stage1_policy_reaches_the_goal_on_held_out_episodes(seed, episode):
         done = terminated or truncated
     metrics = info["episode_metrics"]
     assert metrics["success"] and not metrics["collision"] and not metrics["grounding"]
+
+
+def test_stage2_policy_passes_an_imazu_case_that_stage1_collides_in():
+    """Imazu case 10 (seed 0, the harness's reset seed): the stage-1 checkpoint collided in all 5 evaluation seeds,
+    the stage-2 checkpoint passed all 5 (README, Imazu table). Checked here for the shipped files, both ways."""
+    from stable_baselines3 import SAC
+
+    def run(name: str) -> dict:
+        model = SAC.load(checkpoint_path(name), buffer_size=1, device="cpu")
+        env = gym.make("ColregsImazu-v0", case=10)
+        obs, _ = env.reset(seed=episode_seed(0, 0, 10))
+        done, info = False, {}
+        while not done:
+            action, _ = model.predict(obs, deterministic=True)
+            obs, _, terminated, truncated, info = env.step(action)
+            done = terminated or truncated
+        return info["episode_metrics"]
+
+    stage2, stage1 = run("tesac_dynamic_cpu"), run("tesac_static_cpu")
+    assert stage2["success"] and not stage2["collision"]
+    assert stage1["collision"]
