@@ -21,6 +21,7 @@ import numpy as np
 from sb3_colregs.control.steering import HeadingController
 from sb3_colregs.envs.nav import ColregsNavEnv
 from sb3_colregs.tesac.buffers import FrameReplayBuffer
+from sb3_colregs.tesac.tesac import DEMO_ACTION_BOUND
 
 
 def guidance_action(env: ColregsNavEnv, lookahead: float = 200.0, speed: float = 0.0) -> np.ndarray:
@@ -123,7 +124,7 @@ def pretrain_actor(model: Any, n_steps: int, batch_size: int = 64) -> list[float
         mean, log_std, _ = actor.get_action_dist_params(data.observations)
         dist = actor.action_dist.proba_distribution(mean, log_std)
         # Clipped demonstration actions sit on ±1, where the inverse tanh diverges.
-        loss = -dist.log_prob(data.actions.clamp(-0.995, 0.995)).mean()
+        loss = -dist.log_prob(data.actions.clamp(-DEMO_ACTION_BOUND, DEMO_ACTION_BOUND)).mean()
         actor.optimizer.zero_grad()
         loss.backward()
         actor.optimizer.step()

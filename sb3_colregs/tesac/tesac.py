@@ -39,7 +39,7 @@ SelfTESAC = TypeVar("SelfTESAC", bound="TESAC")
 
 
 #: Demonstrated actions clipped to ±1 (a saturated rudder) are pulled inside this bound before the inverse tanh,
-#: which diverges at ±1; atanh(0.995) ≈ 3.0, a mean well into saturation. Same bound as ``pretrain_actor``.
+#: which diverges at ±1; atanh(0.995) ≈ 3.0, a mean well into saturation. ``pretrain_actor`` uses it too.
 DEMO_ACTION_BOUND = 0.995
 
 
