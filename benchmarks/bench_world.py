@@ -16,8 +16,8 @@ import time
 
 import numpy as np
 
-from sb3_colregs.envs.generators import generate
-from sb3_colregs.envs.scenarios import IslandSpec, ScenarioSpec
+from sb3_colregs.scenarios.generators import generate
+from sb3_colregs.world.spec import IslandSpec, ScenarioSpec
 from sb3_colregs.world.world import World, WorldConfig
 
 

@@ -31,7 +31,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
 import sb3_colregs  # noqa: F401  (registers the envs)
-from sb3_colregs.control.base import KINDS, LEARNED_KINDS, load_controller
+from sb3_colregs.control.factory import KINDS, LEARNED_KINDS, load_controller
 from sb3_colregs.evaluation.aggregate import aggregate, per_case
 from sb3_colregs.evaluation.outputs import print_tables, write_episodes_csv, write_results_json, write_summary_csv
 from sb3_colregs.evaluation.plots import plot_metrics, plot_trajectories

@@ -4,7 +4,7 @@
     python -m sb3_colregs.rollout --scenario imazu --opt case=13 --out runs/imazu13
     python -m sb3_colregs.rollout --scenario path/to/my_scenario.yaml --out runs/mine
 
-``--scenario`` is a generator name (:data:`sb3_colregs.envs.generators.GENERATORS`) or a YAML/JSON
+``--scenario`` is a generator name (:data:`sb3_colregs.scenarios.generators.GENERATORS`) or a YAML/JSON
 scenario file. The own ship is driven by
 :func:`~sb3_colregs.world.rollout.goal_seeking_controller`, a *demo* controller that steers at the
 goal and never gives way, so the run shows the scenario's encounters and how the COLREGs scorer
@@ -23,9 +23,9 @@ from typing import Any
 import numpy as np
 import yaml
 
-from sb3_colregs.envs.generators import GENERATORS, generate
-from sb3_colregs.envs.scenarios import ScenarioSpec
+from sb3_colregs.scenarios.generators import GENERATORS, generate
 from sb3_colregs.world.rollout import RolloutResult, goal_seeking_controller, plot_rollout, rollout
+from sb3_colregs.world.spec import ScenarioSpec
 from sb3_colregs.world.world import World
 
 

@@ -12,11 +12,11 @@ works (``--env``, ``-n``, ``--eval-freq``, ``-params``, ``--env-kwargs``, ``-f``
 Hyperparameters: rl-zoo3 YAML files cannot name our features extractor class (it only turns the *policy*
 string into a class), so TE-SAC needs a Python config, a module or ``.py`` file whose ``hyperparams`` dict has
 one entry per env id (``--conf-file zoo_configs/tesac.py`` or ``--conf-file zoo_configs.tesac``).
-:func:`tesac_hyperparams` builds those entries from the same sources as ``python -m sb3_colregs.train``
-(``hyperparams/tesac.yml`` plus a preset of :mod:`sb3_colregs.nn.presets`), so both CLIs train the same
-model. Without ``--conf-file`` this launcher uses the module ``sb3_colregs.zoo`` itself (its lazy
-``hyperparams`` attribute). The preset is ``cpu`` by default; ``--preset paper`` (a launcher option, removed
-before rl-zoo3 parses the rest) or the environment variable ``SB3_COLREGS_ZOO_PRESET=paper`` switches it.
+:func:`sb3_colregs.training.tesac_hyperparams` (re-exported here) builds those entries from the same sources as
+``python -m sb3_colregs.train`` (``hyperparams/tesac.yml`` plus a preset of :mod:`sb3_colregs.nn.presets`), so
+both CLIs train the same model. Without ``--conf-file`` this launcher uses the module ``sb3_colregs.zoo`` itself
+(its lazy ``hyperparams`` attribute). The preset is ``cpu`` by default; ``--preset paper`` (a launcher option,
+removed before rl-zoo3 parses the rest) or the environment variable ``SB3_COLREGS_ZOO_PRESET=paper`` switches it.
 
 rl-zoo3's own hyperparameter search (``-optimize``) samples SAC parameters that replace ``policy_kwargs``
 (and with it the TE-SAC extractor), so it is refused for ``tesac``; reward-weight studies are
@@ -25,19 +25,16 @@ rl-zoo3's own hyperparameter search (``-optimize``) samples SAC parameters that 
 
 from __future__ import annotations
 
-import argparse
 import os
 import sys
 from collections.abc import Sequence
-from pathlib import Path
 from typing import Any
 
 import sb3_colregs  # noqa: F401  (registers the Colregs* envs, as --gym-packages sb3_colregs would)
+from sb3_colregs.training.zoo_hyperparams import PRESET_ENV_VAR, tesac_hyperparams
 
 __all__ = ["PRESET_ENV_VAR", "main", "register_tesac", "tesac_hyperparams"]
 
-#: Environment variable read by :func:`tesac_hyperparams` (and ``zoo_configs/tesac.py``) for the preset.
-PRESET_ENV_VAR = "SB3_COLREGS_ZOO_PRESET"
 _OPTIMIZE_FLAGS = ("-optimize", "--optimize-hyperparameters")
 _CONF_FLAGS = ("-conf", "--conf-file")
 
@@ -69,41 +66,6 @@ def register_tesac() -> None:
     algos["tesac"] = TESAC
     for module in (rl_zoo3, rl_zoo3.train, rl_zoo3.exp_manager):
         module.ALGOS = algos
-
-
-def tesac_hyperparams(preset: str | None = None, yaml_path: str | Path | None = None) -> dict[str, dict[str, Any]]:
-    """rl-zoo3 ``hyperparams`` for TE-SAC: one entry per env id of ``hyperparams/tesac.yml``.
-
-    Each entry is what ``python -m sb3_colregs.train --algo tesac --preset <preset>`` would build: the
-    preset's SAC values, overridden by the YAML entry, ``policy_kwargs`` naming :class:`TEFeaturesExtractor`
-    with the preset's sizes, and ``n_timesteps`` / ``n_envs``.
-
-    :param preset: preset name (``"cpu"`` or ``"paper"``); None reads :data:`PRESET_ENV_VAR`, else ``"cpu"``.
-    :param yaml_path: the rl-zoo3-style YAML; None uses the one ``sb3_colregs.train`` uses by default.
-    :return: ``{env_id: hyperparameters}`` (``default`` included), ready for rl-zoo3's ``--conf-file``.
-    :raises ValueError: for an unknown preset or a bad YAML file.
-    """
-    import yaml
-
-    from sb3_colregs.nn.presets import get_preset
-    from sb3_colregs.train import _default_hyperparams_path, load_hyperparams, resolve_model_kwargs
-
-    preset = preset or os.environ.get(PRESET_ENV_VAR) or "cpu"
-    get_preset(preset)  # fail fast on a bad name, before any file is read
-    path = Path(yaml_path) if yaml_path is not None else _default_hyperparams_path("tesac")
-    if not path.is_file():
-        raise ValueError(f"TE-SAC hyperparameter file {path} does not exist")
-    env_ids = [k for k in (yaml.safe_load(path.read_text(encoding="utf-8")) or {}) if isinstance(k, str)]
-    out: dict[str, dict[str, Any]] = {}
-    for env_id in env_ids:
-        ns = argparse.Namespace(hp=load_hyperparams(path, env_id), hp_path=str(path), algo="tesac", preset=preset,
-                                encoder=None, no_per=False, learning_starts=None, buffer_size=None,
-                                n_timesteps=None, n_envs=None)
-        model_kwargs, n_timesteps, n_envs = resolve_model_kwargs(ns)
-        model_kwargs.pop("_preset", None)
-        model_kwargs.setdefault("policy", "MultiInputPolicy")
-        out[env_id] = {**model_kwargs, "n_timesteps": n_timesteps, "n_envs": n_envs}
-    return out
 
 
 def __getattr__(name: str) -> Any:

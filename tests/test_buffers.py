@@ -20,7 +20,7 @@ from scipy import stats
 from stable_baselines3.common.buffers import DictReplayBuffer
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-from sb3_colregs.tesac.buffers import FrameReplayBuffer, PrioritizedFrameReplayBuffer
+from sb3_colregs.tesac.buffers import FrameReplayBuffer, PrioritizedFrameReplayBuffer, priority_level
 
 
 class WindowedFakeEnv(gym.Env):
@@ -74,7 +74,7 @@ class WindowedFakeEnv(gym.Env):
         self._frames = [*self._frames[1:], self.frame(self.episode, self.t)]
         terminated = bool(self.np_random.random() < self.p_terminate)
         reward = float(self.env_id * 100_000 + self.episode * 1_000 + self.t)
-        info = {"per_level": (self.t + self.episode) % 3}
+        info = {"near_miss": (self.t + self.episode) % 3 == 1}
         return self._obs(), reward, terminated, False, info
 
 
@@ -112,7 +112,9 @@ def fill(buffer: FrameReplayBuffer, venv: DummyVecEnv, n_steps: int, seed: int =
                 "action": action[i],
                 "step": round(float(obs["nodes"][i, -1, 0, 0])) % 1_000,  # decoded from the frame
                 "g": g,
-                "level": infos[i]["per_level"],
+                # the rule of priority_level, written out: terminated -> 2, near miss -> 1, else 0
+                "level": 2 if dones[i] and not infos[i].get("TimeLimit.truncated", False)
+                else int(infos[i]["near_miss"]),
             }
         obs = new_obs
     return truth
@@ -231,8 +233,6 @@ def test_contract_violations_raise() -> None:
         buffer.add(window(0, 1, 2), window(1, 2, 3), a, r, d, [{}])
     with pytest.raises(ValueError, match="slid by one"):
         buffer.add(window(0, 0, 0), window(0, 1, 1), a, r, d, [{}])
-    with pytest.raises(ValueError, match="per_level"):
-        buffer.add(window(0, 0, 0), window(0, 0, 1), a, r, d, [{"per_level": 3}])
     for kwargs, name in [({"alpha": 1.5}, "alpha"), ({"beta": -0.1}, "beta"), ({"eps": 0.0}, "eps"),
                          ({"level_floors": (1.0, 2.0)}, "level_floors")]:
         with pytest.raises(ValueError, match=name):
@@ -313,3 +313,15 @@ def test_level_floors_applied() -> None:
     assert buffer.mean_priority == pytest.approx(m, rel=1e-12)
     expected = np.maximum(raw, np.array(floors)[levels] * m)
     np.testing.assert_allclose(buffer.tree[idx], expected, rtol=1e-12)
+
+
+def test_priority_level_from_env_facts():
+    """The paper's three levels from constructed infos: key event, rule-relevant step, ordinary step."""
+    roles = np.array([0, 2], dtype=np.int8)
+    assert priority_level({}, done=False) == 0
+    assert priority_level({"roles": np.zeros(2, dtype=np.int8), "near_miss": False}, done=False) == 0
+    assert priority_level({"roles": roles}, done=False) == 1
+    assert priority_level({"near_miss": True}, done=False) == 1
+    assert priority_level({}, done=True) == 2  # terminated: goal, collision or grounding
+    assert priority_level({"roles": roles, "TimeLimit.truncated": True}, done=True) == 1  # a time-out is no event
+    assert priority_level({"out_of_area": True}, done=True) == 0  # leaving the chart is not a key event

@@ -13,9 +13,9 @@ import pytest
 import shapely
 from shapely.geometry import Point, Polygon
 
+from sb3_colregs.scenarios.islands import random_islands
 from sb3_colregs.world import chart as chart_mod
 from sb3_colregs.world.chart import Chart
-from sb3_colregs.world.islands import random_islands
 
 AREA = (0.0, 1000.0, 0.0, 1000.0)
 RES = 10.0

@@ -1,4 +1,4 @@
-"""Encounter classification against the literal rule of reference/colregs.md, Imazu geometry, the
+"""Encounter classification against the literal rule of docs/reference/colregs.md, Imazu geometry, the
 OS/TS role-swap property and the paper's Table 2 regression."""
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ WIDE = ColregsConfig(r_colregs=1e7, d_risk=1.0)
 
 
 def oracle(op, oc, ou, tp, tc, tu, cfg: ColregsConfig) -> int:
-    """The rule of colregs.md transcribed literally, in degrees, one target at a time."""
+    """The rule of docs/reference/colregs.md transcribed literally, in degrees, one target at a time."""
     p = np.asarray(tp) - np.asarray(op)
     v = vel(tc, tu) - vel(oc, ou)
     dcpa, tcpa = cpa(p, v)

@@ -10,13 +10,13 @@ import pytest
 
 import sb3_colregs  # noqa: F401  (registers the envs)
 from sb3_colregs.control import ORCAConfig, ORCAController, SB3Controller, load_controller
-from sb3_colregs.control.steering import HeadingController, lookahead_point
-from sb3_colregs.envs.scenarios import CurrentSpec, OwnShipSpec, ScenarioSpec, TargetSpec
+from sb3_colregs.navigation.steering import HeadingController, lookahead_point
 from sb3_colregs.world.dynamics import VesselBatch
+from sb3_colregs.world.spec import CurrentSpec, OwnShipSpec, ScenarioSpec, TargetSpec
 from sb3_colregs.world.vessel import MARINER, VIKNES_830
 from sb3_colregs.world.world import World
 
-# reference/vessels.md: Viknes 830 δ_max = 30°, r_max = 15°/s.
+# docs/reference/vessels.md: Viknes 830 δ_max = 30°, r_max = 15°/s.
 VIKNES_DELTA_MAX = math.radians(30.0)
 VIKNES_R_MAX = math.radians(15.0)
 

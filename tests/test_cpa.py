@@ -11,7 +11,7 @@ from scipy.optimize import minimize_scalar
 from sb3_colregs.colregs import contact_angle, cpa, relative_bearing, velocity
 from sb3_colregs.units import KNOT, NM
 
-# IMO MSC.192(79) radar tracking test scenarios (reference/colregs.md), own course 000°:
+# IMO MSC.192(79) radar tracking test scenarios (docs/reference/colregs.md), own course 000°:
 # (own speed kn, target range nm, target bearing deg, relative course deg, relative speed kn, DCPA nm, TCPA min)
 IMO_VECTORS = [
     (10.0, 8.0, 0.0, 180.0, 20.0, 0.0, 24.0),

@@ -7,15 +7,13 @@ import math
 
 import numpy as np
 import pytest
+from conftest import MOVES8, grid_dijkstra
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from sb3_colregs.planning.astar import AStar
 from sb3_colregs.planning.dstar_lite import DStarLite
 from sb3_colregs.planning.grid_graph import GridGraph
-
-MOVES4 = [(1, 0), (0, 1), (-1, 0), (0, -1)]
-MOVES8 = [*MOVES4, (1, 1), (1, -1), (-1, 1), (-1, -1)]
 
 
 def ground_speed(c: np.ndarray, u: np.ndarray, speed: float) -> float:
@@ -46,20 +44,8 @@ def travel_time(cost, current, speed, a, b, cell) -> float:
 
 
 def oracle_cost(cost, current, speed, start, goal, connectivity=8, cell=1.0) -> float:
-    rows, cols = cost.shape
-    src, dst, w = [], [], []
-    for i in range(rows):
-        for j in range(cols):
-            for di, dj in MOVES8 if connectivity == 8 else MOVES4:
-                k, m = i + di, j + dj
-                if 0 <= k < rows and 0 <= m < cols:
-                    c = travel_time(cost, current, speed, (i, j), (k, m), cell)
-                    if math.isfinite(c):
-                        src.append(i * cols + j)
-                        dst.append(k * cols + m)
-                        w.append(c)
-    graph = csr_matrix((w, (src, dst)), shape=(rows * cols, rows * cols))
-    return float(dijkstra(graph, directed=True, indices=start[0] * cols + start[1])[goal[0] * cols + goal[1]])
+    return grid_dijkstra(cost.shape, lambda a, b: travel_time(cost, current, speed, a, b, cell), start, goal,
+                         connectivity)
 
 
 def path_time(path, cost, current, speed, cell=1.0) -> float:

@@ -14,7 +14,7 @@ SHORT = {"route_length": [1500.0, 2000.0], "n_islands": 1}
 def test_guidance_action_steers_towards_the_route():
     import math
 
-    from sb3_colregs.control.steering import HeadingController
+    from sb3_colregs.navigation.steering import HeadingController
 
     env = ColregsNavEnv(scenario="static", scenario_kwargs=SHORT)
     env.reset(seed=0)

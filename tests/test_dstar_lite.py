@@ -7,14 +7,10 @@ import math
 
 import numpy as np
 import pytest
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import dijkstra
+from conftest import MOVES4, MOVES8, grid_dijkstra
 
 from sb3_colregs.planning.astar import AStar
 from sb3_colregs.planning.dstar_lite import DStarLite
-
-MOVES4 = [(1, 0), (0, 1), (-1, 0), (0, -1)]
-MOVES8 = [*MOVES4, (1, 1), (1, -1), (-1, 1), (-1, -1)]
 
 
 def edge_weight(cost: np.ndarray, a: tuple[int, int], b: tuple[int, int], cell: float = 1.0) -> float:
@@ -25,27 +21,8 @@ def edge_weight(cost: np.ndarray, a: tuple[int, int], b: tuple[int, int], cell: 
     return math.hypot(di, dj) * cell * (cost[a] + cost[b]) / 2.0
 
 
-def oracle_graph(cost: np.ndarray, connectivity: int, cell: float = 1.0) -> csr_matrix:
-    """Sparse directed graph over flat cells i * cols + j, built edge by edge from :func:`edge_weight`."""
-    rows, cols = cost.shape
-    src, dst, w = [], [], []
-    for i in range(rows):
-        for j in range(cols):
-            for di, dj in MOVES8 if connectivity == 8 else MOVES4:
-                k, m = i + di, j + dj
-                if 0 <= k < rows and 0 <= m < cols:
-                    c = edge_weight(cost, (i, j), (k, m), cell)
-                    if math.isfinite(c):
-                        src.append(i * cols + j)
-                        dst.append(k * cols + m)
-                        w.append(c)
-    return csr_matrix((w, (src, dst)), shape=(rows * cols, rows * cols))
-
-
 def oracle_cost(cost: np.ndarray, start, goal, connectivity: int, cell: float = 1.0) -> float:
-    cols = cost.shape[1]
-    dist = dijkstra(oracle_graph(cost, connectivity, cell), directed=True, indices=start[0] * cols + start[1])
-    return float(dist[goal[0] * cols + goal[1]])
+    return grid_dijkstra(cost.shape, lambda a, b: edge_weight(cost, a, b, cell), start, goal, connectivity)
 
 
 def check_path(path, cost_value, grid, start, goal, connectivity, cell: float = 1.0) -> None:

@@ -10,12 +10,12 @@ import shapely
 from shapely.geometry import Polygon
 
 from sb3_colregs.control.dwa import DWAConfig, DWAController, DWAPlanner
-from sb3_colregs.control.steering import HeadingController
-from sb3_colregs.envs.scenarios import IslandSpec, OwnShipSpec, ScenarioSpec, TargetSpec
+from sb3_colregs.navigation.steering import HeadingController
+from sb3_colregs.world.spec import IslandSpec, OwnShipSpec, ScenarioSpec, TargetSpec
 from sb3_colregs.world.vessel import VIKNES_830
 from sb3_colregs.world.world import World
 
-# reference/vessels.md, Viknes 830: δ_max 30°, δ'_max 20°/s, accel 13100/3980, decel 6550/3980 m/s², U 0..10 m/s.
+# docs/reference/vessels.md, Viknes 830: δ_max 30°, δ'_max 20°/s, accel 13100/3980, decel 6550/3980 m/s², U 0..10 m/s.
 DELTA_MAX = math.radians(30.0)
 DELTA_RATE = math.radians(20.0)
 ACCEL = 13100.0 / 3980.0

@@ -254,7 +254,7 @@ def test_input_validation():
 
 
 def test_vessel_class_constants():
-    # Mariner: K' = K L / U0 etc. (vessels.md); Viknes: yaw time constant in the 6–15 s range
+    # Mariner: K' = K L / U0 etc. (docs/reference/vessels.md); Viknes: yaw time constant in the 6–15 s range
     assert MARINER.K * MARINER.length / MARINER.U_ref == pytest.approx(3.86, abs=0.01)
     assert MARINER.T1 * MARINER.U_ref / MARINER.length == pytest.approx(5.66, abs=0.01)
     assert MARINER.T_equivalent == pytest.approx(107.3)

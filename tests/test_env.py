@@ -13,7 +13,7 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 import sb3_colregs  # noqa: F401  (registers the envs)
 from sb3_colregs.colregs import Encounter
 from sb3_colregs.envs.nav import ColregsNavEnv
-from sb3_colregs.envs.scenarios import IslandSpec, OwnShipSpec, ScenarioSpec, TargetSpec
+from sb3_colregs.world.spec import IslandSpec, OwnShipSpec, ScenarioSpec, TargetSpec
 
 ENV_IDS = ["ColregsNav-v0", "ColregsStatic-v0", "ColregsDynamic-v0", "ColregsCrossing-v0", "ColregsImazu-v0"]
 
@@ -168,7 +168,8 @@ def test_collision_ends_episode_with_c_coll():
     m = info["episode_metrics"]
     assert m["collision"] and not m["success"]
     assert m["min_range_m"] < (env.world.lengths[0] + env.world.lengths[1]) / 2
-    assert info["per_level"] == 2
+    # the facts the replay priority is derived from: a collision is inside the near-miss range, on the chart
+    assert info["near_miss"] is True and info["out_of_area"] is False
 
 
 def test_time_limit_truncates_and_reports_metrics():
@@ -249,8 +250,8 @@ def test_imazu_case_and_render():
 
 
 def test_min_dcpa_metric_uses_the_imminent_approach():
+    from sb3_colregs.colregs.trajectory import Trajectory
     from sb3_colregs.envs.metrics import IMMINENT_TCPA_S, episode_metrics
-    from sb3_colregs.world.trajectory import Trajectory
 
     # Own ship north at 5 m/s; target starts 2 km ahead on a reciprocal course 300 m to starboard, then (from
     # t = 50 s on) moves 1 m/s eastwards as well: DCPA 300 m before, then growing as it sidesteps.
@@ -263,7 +264,7 @@ def test_min_dcpa_metric_uses_the_imminent_approach():
     course = np.stack([np.zeros_like(t), np.arctan2(vel_e, -5.0)], axis=1)
     speed = np.stack([np.full_like(t, 5.0), np.hypot(vel_e, 5.0)], axis=1)
     traj = Trajectory(time=t, position=pos, heading=course, course=course, speed=speed, length=np.array([8.0, 8.0]))
-    m = episode_metrics(traj, success=False, collision=False, grounding=False, timeout=True, energy_mj=0.0)
+    m = episode_metrics(traj, success=False, collision=False, grounding=False, timeout=True, energy_mj=0.0).to_dict()
     # Independent CPA of the straight-line relative motion at every sample, restricted to 0 <= TCPA <= 120 s.
     rel_p = ts - own
     rel_v = np.stack([np.full_like(t, -10.0), vel_e], axis=1)

@@ -14,8 +14,8 @@ from shapely.geometry import Polygon
 
 from sb3_colregs.colregs.encounters import ColregsConfig, Encounter, classify
 from sb3_colregs.colregs.geometry import cpa
-from sb3_colregs.envs.generators import GENERATORS, generate, water_connected
-from sb3_colregs.envs.scenarios import ScenarioSpec
+from sb3_colregs.scenarios.generators import GENERATORS, generate, water_connected
+from sb3_colregs.world.spec import ScenarioSpec
 
 #: A config whose gate admits the whole 10 km geometry (the generators place targets up to 8 km away).
 WIDE = ColregsConfig(r_colregs=20000.0, d_risk=500.0)

@@ -1,4 +1,4 @@
-"""Every public re-export resolves to the object defined in its module."""
+"""Every public re-export resolves to the object defined in its module, and ``__all__`` lists what exists."""
 
 import importlib
 
@@ -6,13 +6,21 @@ import pytest
 
 import sb3_colregs
 
+PACKAGES = ["sb3_colregs.colregs", "sb3_colregs.world", "sb3_colregs.scenarios", "sb3_colregs.planning",
+            "sb3_colregs.navigation", "sb3_colregs.envs", "sb3_colregs.nn", "sb3_colregs.tesac", "sb3_colregs.control",
+            "sb3_colregs.evaluation", "sb3_colregs.training"]
 
-@pytest.mark.parametrize("package", ["sb3_colregs.envs", "sb3_colregs.world"])
-def test_lazy_exports_resolve(package):
+
+@pytest.mark.parametrize("package", PACKAGES)
+def test_exports_resolve(package):
     mod = importlib.import_module(package)
+    assert len(set(mod.__all__)) == len(mod.__all__), f"{package}.__all__ lists a name twice"
     for name in mod.__all__:
         obj = getattr(mod, name)
-        assert obj is getattr(importlib.import_module(mod._LAZY[name]), name)
+        home = getattr(obj, "__module__", None)
+        if home is not None and home.startswith("sb3_colregs."):
+            # A re-export is the object of its home module, not a copy.
+            assert getattr(importlib.import_module(home), getattr(obj, "__name__", name), obj) is obj
     with pytest.raises(AttributeError, match="no attribute"):
         mod.not_a_name  # noqa: B018
 

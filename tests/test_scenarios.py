@@ -12,13 +12,13 @@ import numpy as np
 import pytest
 import yaml
 
-from sb3_colregs.envs.scenarios import (
+from sb3_colregs.world.current import Vortex
+from sb3_colregs.world.spec import (
     CurrentSpec,
     IslandSpec,
     OwnShipSpec,
     ScenarioSpec,
     TargetSpec,
-    VortexSpec,
 )
 
 
@@ -74,7 +74,7 @@ def test_file_units_are_converted_to_si() -> None:
     assert spec.targets[2].course == pytest.approx(math.radians(-30.0))
     assert spec.targets[1].speed == pytest.approx(6.0 * knot)
     assert spec.current.uniform == pytest.approx((knot, 0.0))
-    assert spec.current.vortices[0] == VortexSpec(5000.0, 4000.0, 1500.0, 300.0)
+    assert spec.current.vortices[0] == Vortex(5000.0, 4000.0, 1500.0, 300.0)
     assert spec.targets[0].vessel_class == "viknes830" and spec.targets[0].behaviour == "constant"
     assert spec.targets[1].waypoints == [(5000.0, 3000.0), (6000.0, 500.0)]
     assert spec.area == (0.0, 10000.0, 0.0, 8000.0) and spec.time_limit == 1500.0
@@ -116,7 +116,7 @@ def test_programmatic_spec_round_trip(tmp_path) -> None:
         name="code",
         own_ship=OwnShipSpec(start=(100.0, 200.0), heading=3.0, speed=4.5, goal=(9000.0, 9000.0)),
         islands=[IslandSpec([(3000.0, 3000.0), (3000.0, 3500.0), (3400.0, 3200.0)])],
-        current=CurrentSpec(uniform=(0.1, -0.2), vortices=[VortexSpec(1.0, 2.0, -3.0, 4.0)]),
+        current=CurrentSpec(uniform=(0.1, -0.2), vortices=[Vortex(1.0, 2.0, -3.0, 4.0)]),
         targets=[TargetSpec("x", "viknes830", 5000.0, 5000.0, 1.0, 3.0)],
     )
     spec.save(tmp_path / "c.json")

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from sb3_colregs.colregs import ColregsConfig, Encounter, EpisodeCompliance, safety_score, score_episode
-from sb3_colregs.world.trajectory import Trajectory
+from sb3_colregs.colregs.trajectory import Trajectory
 
 E = Encounter
 DT = 1.0

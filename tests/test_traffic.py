@@ -190,3 +190,38 @@ def test_behaviour_spec_validation():
     with pytest.raises(ValueError, match="finite"):
         BehaviourSpec("erratic", params={"mean_interval": math.nan})
     assert BehaviourSpec("give_way", params={"turn_deg": 45.0}).get("turn", 0.0) == pytest.approx(math.pi / 4)
+
+
+def test_traffic_on_selected_rows_matches_default_rows():
+    """Targets at fleet rows 1 and 3 (row 2 driven from outside) move exactly as rows 1 and 2 of a fleet
+    without the extra vessel: route, give-way (towards row 0) and erratic behaviours, index gathers included."""
+    specs = [
+        BehaviourSpec("give_way", waypoints=[(3000.0, 300.0)], params={"clear_range": 400.0}),
+        BehaviourSpec("erratic", params={"mean_interval": 20.0}),
+    ]
+    targets = [(2000.0, 0.0, math.pi, 5.0), (-500.0, 0.0, 2.0, 3.0)]
+    base = make_fleet(targets)
+    ref = simulate(base, Traffic(specs, np.random.default_rng(3)), 500)
+
+    def with_stranger(fleet):
+        n, e, h, u = (np.insert(a, 2, v) for a, v in zip((fleet.north, fleet.east, fleet.heading, fleet.speed),
+                                                           (900.0, 900.0, 1.0, 2.0)))
+        return VesselBatch([VIKNES_830] * 4, n, e, h, u)
+
+    fleet = with_stranger(make_fleet(targets))
+    tr = Traffic(specs, np.random.default_rng(3), rows=[1, 3])
+    pilot = HeadingAutopilot([VIKNES_830] * 2)
+    rows = np.array([1, 3])
+    rudder, speed = np.zeros(4), fleet.speed.copy()
+    hist = []
+    for k in range(500):
+        hdg, spd = tr.commands(float(k), fleet)
+        rudder[rows] = pilot.rudder(hdg, fleet, 1.0, rows=rows)
+        speed[rows] = spd
+        rudder[2] = 0.01  # the stranger circles slowly
+        fleet.step(rudder, speed, None, 1.0)
+        hist.append(np.c_[fleet.position, fleet.heading, fleet.cog][[0, 1, 3]])
+    np.testing.assert_array_equal(np.array(hist), ref)
+    assert tr.avoiding.size == 1 and np.ptp(ref[:, 1, 3]) > 0.3  # the give-way target did turn
+    with pytest.raises(ValueError, match="rows"):
+        Traffic(specs, np.random.default_rng(3), rows=[1]).commands(0.0, fleet)

@@ -1,4 +1,4 @@
-"""Tests of the reward-weight study CLI (``python -m sb3_colregs.tune``).
+"""Tests of the reward-weight study (``python -m sb3_colregs.tune``, :mod:`sb3_colregs.training.weights_study`).
 
 One tiny real study (2 trials of 100 steps, 1 seed, 1 evaluation episode on a short crossing) checks the
 objective, the grid, the outputs and resumption; the orchestration paths (failures, interruptions, mismatched
@@ -15,6 +15,7 @@ import optuna
 import pytest
 
 from sb3_colregs import tune
+from sb3_colregs.training import weights_study
 
 SHORT_CROSSING = json.dumps({"scenario_kwargs": {"route_length": 600.0}})
 
@@ -26,9 +27,13 @@ def _argv(tmp_path: Path, *extra: str, trials: int = 1, name: str = "s") -> list
             "--env-kwargs", SHORT_CROSSING, *extra]
 
 
-def _episode(success=False, collision=False, grounding=False, timeout=False, compliance=None) -> dict:
+def _episode(success=False, collision=False, grounding=False, timeout=False, encounters=(0, 0)) -> dict:
+    """An ``info["episode_metrics"]``-shaped dict; ``encounters`` = (compliant, total)."""
+    n_ok, n = encounters
+    rate = n_ok / n if n else None
     return {"success": success, "collision": collision, "grounding": grounding, "timeout": timeout,
-            "compliance_rate": compliance}
+            "n_encounters": n, "compliance": {"n_encounters": n, "n_compliant": n_ok, "compliance_rate": rate},
+            "compliance_rate": rate}
 
 
 def _load(tmp_path: Path, name: str = "s") -> optuna.Study:
@@ -38,36 +43,36 @@ def _load(tmp_path: Path, name: str = "s") -> optuna.Study:
 # ---------------------------------------------------------------------------------------------- the objective
 def test_aggregate_and_objective_by_hand() -> None:
     episodes = [
-        _episode(success=True, compliance=1.0),
+        _episode(success=True, encounters=(1, 1)),
         _episode(collision=True, grounding=True),  # both flags: one unsafe episode, not two
-        _episode(grounding=True, compliance=0.5),
-        _episode(timeout=True, compliance=0.0),
+        _episode(grounding=True, encounters=(1, 2)),
+        _episode(timeout=True, encounters=(0, 1)),
     ]
-    m = tune.aggregate_episodes(episodes)
+    m = weights_study.aggregate_episodes(episodes)
     assert m["success_rate"] == 0.25
     assert m["collision_rate"] == 0.25
     assert m["grounding_rate"] == 0.5
     assert m["timeout_rate"] == 0.25
     assert m["unsafe_rate"] == 0.5
-    assert m["compliance_rate"] == pytest.approx(0.5)  # (1.0 + 0.5 + 0.0) / 3 episodes with an encounter
-    assert m["n_episodes_with_encounters"] == 3
-    assert tune.objective_value(m) == pytest.approx(0.25 * 0.5 - 0.5)
+    assert m["compliance_rate"] == pytest.approx(0.5)  # (1 + 1 + 0) compliant / (1 + 2 + 1) encounters
+    assert m["n_episodes_with_encounters"] == 3 and m["n_encounters"] == 4
+    assert weights_study.objective_value(m) == pytest.approx(0.25 * 0.5 - 0.5)
 
 
 def test_objective_without_encounters_uses_compliance_one() -> None:
-    m = tune.aggregate_episodes([_episode(success=True), _episode(success=True), _episode(timeout=True)])
+    m = weights_study.aggregate_episodes([_episode(success=True), _episode(success=True), _episode(timeout=True)])
     assert m["compliance_rate"] is None and m["compliance_term"] == 1.0
-    assert tune.objective_value(m) == pytest.approx(2 / 3)
+    assert weights_study.objective_value(m) == pytest.approx(2 / 3)
     with pytest.raises(ValueError, match="at least one episode"):
-        tune.aggregate_episodes([])
+        weights_study.aggregate_episodes([])
 
 
 def test_default_grid_inside_search_ranges_and_contains_paper_weights() -> None:
-    for name, values in tune.DEFAULT_GRID.items():
-        lo, hi = tune.SEARCH_RANGES[name]
+    for name, values in weights_study.DEFAULT_GRID.items():
+        lo, hi = weights_study.SEARCH_RANGES[name]
         assert all(lo <= v <= hi for v in values)
     paper = {"alpha": 1.5, "beta": 1.0, "gamma": 0.3}  # RewardConfig defaults, Chen et al. 2025 Sec. 3.4.1
-    assert all(paper[k] in tune.DEFAULT_GRID[k] for k in paper)
+    assert all(paper[k] in weights_study.DEFAULT_GRID[k] for k in paper)
 
 
 # -------------------------------------------------------------------------------------- a tiny real study
@@ -98,12 +103,12 @@ def test_tiny_study_grid_outputs_and_resume(tmp_path: Path, monkeypatch) -> None
     assert float(rows[0]["objective"]) == pytest.approx(t0.value)
     best = json.loads((tmp_path / "out" / "best.json").read_text(encoding="utf-8"))
     assert best["best"]["number"] == 0 and best["best"]["value"] == pytest.approx(t0.value)
-    assert best["objective"] == tune.OBJECTIVE_FORMULA
+    assert best["objective"] == weights_study.OBJECTIVE_FORMULA
 
     # Resume (the second trial trains with a stand-in to keep the test short): the same study gains exactly
     # one trial, at the other grid point; trial 0 is untouched.
     calls: list = []
-    monkeypatch.setattr(tune, "train_and_evaluate", _fake_success(calls))
+    monkeypatch.setattr(weights_study, "train_and_evaluate", _fake_success(calls))
     tune.main(_argv(tmp_path, *grid, trials=2))
     assert len(calls) == 1
     study = _load(tmp_path)
@@ -121,8 +126,8 @@ def test_tiny_study_grid_outputs_and_resume(tmp_path: Path, monkeypatch) -> None
 def _fake_success(calls: list) -> object:
     def fake(cfg, weights, seed, save_path=None, device="auto"):
         calls.append((dict(weights), seed))
-        eps = [_episode(success=True, compliance=0.5), _episode(collision=True, compliance=1.0)]
-        return {"seed": seed, **tune.aggregate_episodes(eps), "model": None}, eps
+        eps = [_episode(success=True, encounters=(1, 2)), _episode(collision=True, encounters=(1, 1))]
+        return {"seed": seed, **weights_study.aggregate_episodes(eps), "model": None}, eps
 
     return fake
 
@@ -137,13 +142,13 @@ def test_failing_trial_is_recorded_and_the_study_goes_on(tmp_path: Path, monkeyp
             raise RuntimeError("boom")
         return ok(cfg, weights, seed, save_path, device)
 
-    monkeypatch.setattr(tune, "train_and_evaluate", flaky)
+    monkeypatch.setattr(weights_study, "train_and_evaluate", flaky)
     tune.main(_argv(tmp_path, "--sampler", "tpe", "--seeds", "3", "4", trials=2))
     t0, t1 = _load(tmp_path).trials
     assert t0.state == optuna.trial.TrialState.FAIL and t0.user_attrs["error"] == "RuntimeError: boom"
     assert t1.state == optuna.trial.TrialState.COMPLETE
-    # Two seeds × the two stand-in episodes: success 2/4, unsafe 2/4, compliance (0.5+1.0)/2.
-    assert t1.value == pytest.approx(0.5 * 0.75 - 0.5)
+    # Two seeds × the two stand-in episodes: success 2/4, unsafe 2/4, compliance (1+1+1+1)/(2+1+2+1) encounters.
+    assert t1.value == pytest.approx(0.5 * (4 / 6) - 0.5)
     assert [seed for _, seed in calls[1:]] == [3, 4]
     rows = list(csv.DictReader((tmp_path / "out" / "trials.csv").open(encoding="utf-8")))
     assert rows[0]["state"] == "FAIL" and rows[0]["error"] == "RuntimeError: boom"
@@ -156,14 +161,14 @@ def test_interrupted_trial_is_requeued_with_its_weights(tmp_path: Path, monkeypa
     def interrupt(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(tune, "train_and_evaluate", interrupt)
+    monkeypatch.setattr(weights_study, "train_and_evaluate", interrupt)
     with pytest.raises(KeyboardInterrupt):
         tune.main(_argv(tmp_path, "--sampler", "tpe", trials=1))
     (t0,) = _load(tmp_path).trials
     assert t0.state == optuna.trial.TrialState.FAIL and t0.user_attrs["interrupted"] is True
 
     calls: list = []
-    monkeypatch.setattr(tune, "train_and_evaluate", _fake_success(calls))
+    monkeypatch.setattr(weights_study, "train_and_evaluate", _fake_success(calls))
     tune.main(_argv(tmp_path, "--sampler", "tpe", trials=1))
     t0, t1 = _load(tmp_path).trials
     assert t1.state == optuna.trial.TrialState.COMPLETE and t1.user_attrs["retry_of"] == 0
@@ -172,7 +177,7 @@ def test_interrupted_trial_is_requeued_with_its_weights(tmp_path: Path, monkeypa
 
 def test_resume_with_other_settings_is_refused(tmp_path: Path, monkeypatch) -> None:
     calls: list = []
-    monkeypatch.setattr(tune, "train_and_evaluate", _fake_success(calls))
+    monkeypatch.setattr(weights_study, "train_and_evaluate", _fake_success(calls))
     tune.main(_argv(tmp_path, "--sampler", "tpe", trials=1))
     argv = _argv(tmp_path, "--sampler", "tpe", trials=2)
     argv[argv.index("--n-timesteps") + 1] = "200"
@@ -200,7 +205,7 @@ def test_resume_with_other_settings_is_refused(tmp_path: Path, monkeypatch) -> N
 )
 def test_bad_arguments_fail_before_training(tmp_path: Path, monkeypatch, capsys, change, message) -> None:
     calls: list = []
-    monkeypatch.setattr(tune, "train_and_evaluate", _fake_success(calls))
+    monkeypatch.setattr(weights_study, "train_and_evaluate", _fake_success(calls))
     argv = _argv(tmp_path)
     for flag, value in change.items():
         if flag in argv:
@@ -216,7 +221,7 @@ def test_bad_arguments_fail_before_training(tmp_path: Path, monkeypatch, capsys,
 
 def test_duplicate_seeds_and_unbuildable_env_fail_fast(tmp_path: Path, monkeypatch, capsys) -> None:
     calls: list = []
-    monkeypatch.setattr(tune, "train_and_evaluate", _fake_success(calls))
+    monkeypatch.setattr(weights_study, "train_and_evaluate", _fake_success(calls))
     with pytest.raises(SystemExit):
         tune.main(_argv(tmp_path, "--seeds", "1", "1"))
     assert "distinct" in capsys.readouterr().err
@@ -230,12 +235,12 @@ def test_duplicate_seeds_and_unbuildable_env_fail_fast(tmp_path: Path, monkeypat
 
 def test_tune_config_validation_names_fields() -> None:
     with pytest.raises(ValueError, match=r"TuneConfig\.n_timesteps"):
-        tune.TuneConfig("ColregsCrossing-v0", (0,), 0, 1)
+        weights_study.TuneConfig("ColregsCrossing-v0", (0,), 0, 1)
     with pytest.raises(ValueError, match=r"TuneConfig\.seeds"):
-        tune.TuneConfig("ColregsCrossing-v0", (), 10, 1)
+        weights_study.TuneConfig("ColregsCrossing-v0", (), 10, 1)
     with pytest.raises(ValueError, match=r"TuneConfig\.env_kwargs"):
-        tune.TuneConfig("ColregsCrossing-v0", (0,), 10, 1, env_kwargs={"x": object()})
-    cfg = tune.TuneConfig("ColregsCrossing-v0", (2, 0), 10, 3, env_kwargs={"case": None})
+        weights_study.TuneConfig("ColregsCrossing-v0", (0,), 10, 1, env_kwargs={"x": object()})
+    cfg = weights_study.TuneConfig("ColregsCrossing-v0", (2, 0), 10, 3, env_kwargs={"case": None})
     assert cfg.to_dict() == json.loads(json.dumps(cfg.to_dict())) and cfg.to_dict()["seeds"] == [2, 0]
 
 
@@ -243,7 +248,7 @@ def test_grid_sampler_visits_every_grid_point_once_across_resumes(tmp_path: Path
     import itertools
 
     calls: list = []
-    monkeypatch.setattr(tune, "train_and_evaluate", _fake_success(calls))
+    monkeypatch.setattr(weights_study, "train_and_evaluate", _fake_success(calls))
     grid = {"alpha": (1.0, 1.5, 2.0), "beta": (0.5, 1.0), "gamma": (0.3,)}
     flags = [x for k, v in grid.items() for x in (f"--grid-{k}", *map(str, v))]
     tune.main(_argv(tmp_path, *flags, trials=2))

@@ -10,17 +10,17 @@ import pytest
 from sb3_colregs.colregs.encounters import ColregsConfig, Encounter
 from sb3_colregs.colregs.geometry import cpa
 from sb3_colregs.colregs.tracker import RoleTracker
-from sb3_colregs.envs.generators import generate
-from sb3_colregs.envs.scenarios import (
+from sb3_colregs.scenarios.encounter_geometry import place_on_collision_course
+from sb3_colregs.scenarios.generators import generate
+from sb3_colregs.world.energy import brake_power
+from sb3_colregs.world.rollout import goal_seeking_controller, plot_rollout, rollout
+from sb3_colregs.world.spec import (
     CurrentSpec,
     IslandSpec,
     OwnShipSpec,
     ScenarioSpec,
     TargetSpec,
 )
-from sb3_colregs.world.encounter_geometry import place_on_collision_course
-from sb3_colregs.world.energy import brake_power
-from sb3_colregs.world.rollout import goal_seeking_controller, plot_rollout, rollout
 from sb3_colregs.world.vessel import VIKNES_830
 from sb3_colregs.world.world import World, WorldConfig
 

@@ -32,7 +32,8 @@ def test_register_tesac_in_rl_zoo3_tables() -> None:
 
 
 def test_hyperparams_equal_the_train_cli_model(monkeypatch) -> None:
-    from sb3_colregs.train import parse_args, resolve_model_kwargs
+    from sb3_colregs.train import parse_args
+    from sb3_colregs.training import resolve_model
 
     monkeypatch.delenv(zoo.PRESET_ENV_VAR, raising=False)
     hp = zoo.tesac_hyperparams()
@@ -40,13 +41,13 @@ def test_hyperparams_equal_the_train_cli_model(monkeypatch) -> None:
     assert set(hp) == set(raw)
     for env_id in ("ColregsStatic-v0", "ColregsCrossing-v0"):
         entry = dict(hp[env_id])
-        kwargs, n_timesteps, n_envs = resolve_model_kwargs(parse_args(["--algo", "tesac", "--env", env_id]))
-        kwargs.pop("_preset")
-        assert kwargs.pop("policy") == "MultiInputPolicy"  # from the YAML
-        assert entry.pop("n_timesteps") == n_timesteps == raw[env_id]["n_timesteps"]
-        assert entry.pop("n_envs") == n_envs
+        resolved = resolve_model(parse_args(["--algo", "tesac", "--env", env_id]))
+        assert resolved.preset == "cpu"
+        assert resolved.policy == "MultiInputPolicy"  # from the YAML
+        assert entry.pop("n_timesteps") == resolved.n_timesteps == raw[env_id]["n_timesteps"]
+        assert entry.pop("n_envs") == resolved.n_envs
         assert entry.pop("policy") == "MultiInputPolicy"
-        assert entry == kwargs
+        assert entry == resolved.model_kwargs
         assert entry["policy_kwargs"]["features_extractor_class"] is TEFeaturesExtractor
 
 

@@ -1,6 +1,6 @@
-"""COLREGs core: CPA geometry, encounter classification, role latching and compliance scoring.
+"""COLREGs core: CPA geometry, encounter classification, role latching, the trajectory type, compliance scoring.
 
-Rule set and thresholds: ``reference/colregs.md`` (Woerner 2019; IMO MSC.192(79); MOOS-IvP
+Rule set and thresholds: ``docs/reference/colregs.md`` (Woerner 2019; IMO MSC.192(79); MOOS-IvP
 ``BHV_AvdColregsV22``; NTNU and Hagen distance sets).
 """
 
@@ -8,6 +8,7 @@ from sb3_colregs.colregs.encounters import ColregsConfig, Encounter, classify, i
 from sb3_colregs.colregs.geometry import contact_angle, cpa, relative_bearing, velocity
 from sb3_colregs.colregs.scoring import RULES, EncounterResult, EpisodeCompliance, safety_score, score_episode
 from sb3_colregs.colregs.tracker import RoleTracker, latch_intervals
+from sb3_colregs.colregs.trajectory import Trajectory
 
 __all__ = [
     "RULES",
@@ -16,6 +17,7 @@ __all__ = [
     "EncounterResult",
     "EpisodeCompliance",
     "RoleTracker",
+    "Trajectory",
     "classify",
     "contact_angle",
     "cpa",

@@ -1,6 +1,6 @@
 """COLREGs encounter classification: responsibility codes, thresholds and the stateless geometric rule.
 
-The rule set is the standard one of ``reference/colregs.md`` (Rules 13–15 of the COLREGs, sectors
+The rule set is the standard one of ``docs/reference/colregs.md`` (Rules 13–15 of the COLREGs, sectors
 after Woerner 2019 and MOOS-IvP ``BHV_AvdColregsV22``): gate on risk, then first match wins among
 overtaking, being overtaken, head-on, crossing give-way, crossing stand-on, else none. It uses both
 the relative bearing β of the target from the own-ship (OS) bow and the contact angle α (bearing of
@@ -83,7 +83,7 @@ class ColregsConfig:
     """Thresholds of the COLREGs classification, role latch and compliance scoring.
 
     Angles in rad, distances in m, speeds in m/s. The defaults are the NTNU small-craft set
-    (``reference/colregs.md``; R_min/R_nm/R_col and stage ranges as re-implemented from Woerner 2019
+    (``docs/reference/colregs.md``; R_min/R_nm/R_col and stage ranges as re-implemented from Woerner 2019
     in the NTNU evaluation code), suited to a USV own ship of a few metres; :meth:`ship_scale` gives
     Hagen's set for ships.
 
@@ -136,7 +136,7 @@ class ColregsConfig:
     stand_on_speed_tol: float = 0.2
     """Rule 17(a)(i) stand-on speed tolerance in m/s (NTNU: 0.2 m/s). Range > 0."""
     head_on_starboard_min: float = _deg(10.0)
-    """Rule 14: the head-on alteration must reach ≥ +10° to starboard (colregs.md). Range (0, 90°]."""
+    """Rule 14: the head-on alteration must reach ≥ +10° to starboard (docs/reference/colregs.md). Range (0, 90°]."""
     head_on_port_max: float = _deg(10.0)
     """Rule 14: no port component beyond −10° during a head-on encounter. Range [0, 90°]."""
     crossing_fail_alpha_min: float = _deg(-25.0)
@@ -205,7 +205,7 @@ class ColregsConfig:
 
     @classmethod
     def ship_scale(cls, **overrides: float) -> ColregsConfig:
-        """Hagen's ship-scale set (``reference/colregs.md``): R_min/R_nm/R_col 1000/800/200 m, stages
+        """Hagen's ship-scale set (``docs/reference/colregs.md``): R_min/R_nm/R_col 1000/800/200 m, stages
         7000/3000/400 m, r_colregs = 7000 m; d_risk = 2000 m ≈ R_min + 7000 m · sin 8.2° (same reasoning
         as the small-craft default)."""
         base: dict[str, float] = {
@@ -406,7 +406,7 @@ def classify(
     ts_speed: ArrayLike,
     config: ColregsConfig | None = None,
 ) -> np.ndarray:
-    """Stateless COLREGs encounter classification of M targets (``reference/colregs.md``).
+    """Stateless COLREGs encounter classification of M targets (``docs/reference/colregs.md``).
 
     Gate: closing (TCPA > 0), DCPA < d_risk and range < r_colregs, else NONE. Then the first match
     wins (angles in degrees, α̃/β̃ wrapped to (−180°, 180°]):

@@ -1,10 +1,10 @@
 """Closest-point-of-approach geometry and bearing helpers (vectorised numpy).
 
-Conventions (``DESIGN.md``, ``reference/colregs.md``): NED frame, x = north, y = east (m); courses and
+Conventions (``docs/design.md``, ``docs/reference/colregs.md``): NED frame, x = north, y = east (m); courses and
 headings in rad clockwise from north; relative bearing β of a target ship (TS) from the own ship's (OS)
 bow in [0, 2π); contact angle α = bearing of the OS from the TS bow, also in [0, 2π).
 
-CPA (``reference/colregs.md``, as used for the IMO MSC.192(79) radar tracking test scenarios):
+CPA (``docs/reference/colregs.md``, as used for the IMO MSC.192(79) radar tracking test scenarios):
 with p = p_TS − p_OS and v = v_TS − v_OS, TCPA = −(p·v)/|v|², DCPA = |p + TCPA·v| = |p × v|/|v|;
 |v| = 0 ⇒ TCPA = 0, DCPA = |p|.
 """

@@ -1,8 +1,8 @@
 """Per-encounter COLREGs compliance scoring of a recorded episode.
 
 After Woerner, "Quantifying protocol evaluation for autonomous collision avoidance" (Autonomous
-Robots 2019), with the thresholds of the NTNU re-implementation (``reference/colregs.md``). Every
-quantity is computed from the :class:`~sb3_colregs.world.trajectory.Trajectory` (vessel 0 = own ship,
+Robots 2019), with the thresholds of the NTNU re-implementation (``docs/reference/colregs.md``). Every
+quantity is computed from the :class:`~sb3_colregs.colregs.trajectory.Trajectory` (vessel 0 = own ship,
 course and speed over ground).
 
 Encounters. Each target is run through the same latch as the env (:func:`latch_intervals`, the
@@ -64,7 +64,8 @@ import numpy as np
 from sb3_colregs.colregs.encounters import ColregsConfig, Encounter, _classify_core
 from sb3_colregs.colregs.geometry import contact_angle, cpa, relative_bearing
 from sb3_colregs.colregs.tracker import latch_intervals
-from sb3_colregs.world.trajectory import Trajectory
+from sb3_colregs.colregs.trajectory import Trajectory
+from sb3_colregs.units import wrap_to_pi
 
 __all__ = ["RULES", "EncounterResult", "EpisodeCompliance", "safety_score", "score_episode"]
 
@@ -80,7 +81,7 @@ _APPLICABLE: dict[Encounter, tuple[str, ...]] = {
 
 
 def safety_score(r: float, r_col: float, r_nm: float, r_min: float) -> float:
-    """Woerner's piecewise-linear safety score of a realised CPA ``r`` (``reference/colregs.md``).
+    """Woerner's piecewise-linear safety score of a realised CPA ``r`` (``docs/reference/colregs.md``).
 
     :param r: realised CPA (minimum true range), m.
     :param r_col: collision radius (effective), m.
@@ -203,10 +204,6 @@ class EpisodeCompliance:
         }
 
 
-def _wrap(a: np.ndarray | float) -> np.ndarray:
-    return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
-
-
 def _first(mask: np.ndarray) -> int | None:
     idx = np.flatnonzero(mask)
     return int(idx[0]) if idx.size else None
@@ -282,7 +279,7 @@ def _score_one(
     # Own manoeuvre relative to the course/speed at the latch, up to the CPA.
     seg = slice(start, i_cpa + 1)
     chi0, u0 = traj.course[start, 0], traj.speed[start, 0]
-    dev = _wrap(traj.course[seg, 0] - chi0)
+    dev = wrap_to_pi(traj.course[seg, 0] - chi0)
     du = traj.speed[seg, 0] - u0
     i_man = _first((np.abs(dev) > cfg.detect_course) | (np.abs(du) > cfg.detect_speed))
     i_man = None if i_man is None else start + i_man
@@ -294,8 +291,8 @@ def _score_one(
     # With the CPA as deadline (stage 3 never reached, or latched in extremis) any manoeuvre counts.
     early = i_man is not None and (i_man < i_dead or i_dead == i_cpa)
     own_p, ts_p = traj.position[i_cpa, 0], traj.position[i_cpa, j]
-    beta = float(_wrap(relative_bearing(own_p, traj.heading[i_cpa, 0], ts_p)))
-    alpha = float(_wrap(contact_angle(own_p, ts_p, traj.heading[i_cpa, j])))
+    beta = float(wrap_to_pi(relative_bearing(own_p, traj.heading[i_cpa, 0], ts_p)))
+    alpha = float(wrap_to_pi(contact_angle(own_p, ts_p, traj.heading[i_cpa, j])))
 
     failed: set[str] = set()
     if cpa_range < r_min:
@@ -338,7 +335,7 @@ def _score_one(
             exempt = True  # Rule 17(a)(ii): the give-way ship did not act by stage 3
             i_keep = min(i_keep, i3)
         keep = slice(start, i_keep + 1)
-        dev_k = float(np.max(np.abs(_wrap(traj.course[keep, 0] - chi0))))
+        dev_k = float(np.max(np.abs(wrap_to_pi(traj.course[keep, 0] - chi0))))
         du_k = float(np.max(np.abs(traj.speed[keep, 0] - u0)))
         port_turn = role == Encounter.CROSSING_STAND_ON and max_port > cfg.detect_course
         if dev_k > cfg.stand_on_course_tol or du_k > cfg.stand_on_speed_tol or port_turn:

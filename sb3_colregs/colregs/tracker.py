@@ -3,7 +3,7 @@
 COLREGs Rule 13(d): a change of bearing does not release an overtaking vessel from her duty "until
 she is finally past and clear"; the same reasoning is applied to every role so that the own ship's
 duty towards a target cannot flip (give-way ↔ stand-on) half-way through an encounter as the
-geometry changes under a manoeuvre (``reference/colregs.md``: latch the role per target, with
+geometry changes under a manoeuvre (``docs/reference/colregs.md``: latch the role per target, with
 entry/exit hysteresis).
 
 State machine per target (vectorised over targets):

@@ -1,18 +1,14 @@
-"""Classical local controllers (D* Lite + ORCA, D* Lite + DWA) and SB3 models behind one Controller interface."""
+"""Local controllers behind one Controller interface: D* Lite + ORCA, D* Lite + DWA and SB3 models.
 
-from sb3_colregs.control.base import (
-    CLASSICAL_KINDS,
-    KINDS,
-    LEARNED_KINDS,
-    ClassicalController,
-    Controller,
-    SB3Controller,
-    load_controller,
-)
-from sb3_colregs.control.dwa import DWAConfig, DWAController, DWAPlan, DWAPlanner
-from sb3_colregs.control.orca import orca_lines, orca_velocities, solve_orca
+Layer 9 (``docs/architecture.md``). The solvers behind the classical controllers (``control.orca``'s
+``solve_orca`` / ``orca_velocities``, ``control.dwa.DWAPlanner``) are importable from their modules; only the
+controllers and the factory are exported here.
+"""
+
+from sb3_colregs.control.base import ClassicalController, Controller, SB3Controller
+from sb3_colregs.control.dwa import DWAConfig, DWAController
+from sb3_colregs.control.factory import CLASSICAL_KINDS, KINDS, LEARNED_KINDS, load_controller
 from sb3_colregs.control.orca_controller import ORCAConfig, ORCAController
-from sb3_colregs.control.steering import HeadingController, lookahead_point
 
 __all__ = [
     "CLASSICAL_KINDS",
@@ -22,15 +18,8 @@ __all__ = [
     "Controller",
     "DWAConfig",
     "DWAController",
-    "DWAPlan",
-    "DWAPlanner",
-    "HeadingController",
     "ORCAConfig",
     "ORCAController",
     "SB3Controller",
     "load_controller",
-    "lookahead_point",
-    "orca_lines",
-    "orca_velocities",
-    "solve_orca",
 ]

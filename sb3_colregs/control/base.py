@@ -1,4 +1,4 @@
-"""The Controller interface of the evaluation harness, the SB3-model controller and the controller factory.
+"""The Controller interface of the evaluation harness, the classical-controller base and the SB3-model controller.
 
 A :class:`Controller` drives a :class:`~sb3_colregs.envs.nav.ColregsNavEnv` (or a wrapper of it): the
 harness calls :meth:`Controller.reset` after every ``env.reset`` and :meth:`Controller.act` once per step,
@@ -10,23 +10,17 @@ and times each ``act`` call (the decision time of the paper's Table 5).
 - :class:`ClassicalController` is the base of the model-based baselines (ORCA, DWA): they read the world,
   the D* Lite guidance and the own-ship parameters from ``env.unwrapped``, compute a rudder command (rad) and
   a speed command (m/s), and return ``env.unwrapped.commands_to_action(rudder, speed)``.
-- :func:`load_controller` builds any of them by name.
+- :func:`~sb3_colregs.control.factory.load_controller` builds any of them by name.
 """
 
 from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 from gymnasium import spaces
-
-#: Controller kinds of :func:`load_controller`; the first two need a model file.
-LEARNED_KINDS: tuple[str, ...] = ("tesac", "sac")
-CLASSICAL_KINDS: tuple[str, ...] = ("orca", "dwa")
-KINDS: tuple[str, ...] = LEARNED_KINDS + CLASSICAL_KINDS
 
 
 class Controller(ABC):
@@ -99,15 +93,6 @@ class ClassicalController(Controller):
         return u.commands_to_action(rudder, speed)
 
 
-def _model_file(path: str | Path) -> Path:
-    """The existing model file for ``path`` (SB3 also accepts the name without ``.zip``)."""
-    p = Path(path)
-    for candidate in (p, p.with_name(p.name + ".zip")):
-        if candidate.is_file():
-            return candidate
-    raise FileNotFoundError(f"model file not found: {str(p)!r} (nor {str(p)!r}.zip)")
-
-
 class SB3Controller(Controller):
     """Deterministic policy of a Stable-Baselines3 model.
 
@@ -162,46 +147,3 @@ def _same_space(a: spaces.Space, b: spaces.Space) -> bool:
     if isinstance(a, spaces.Box) and isinstance(b, spaces.Box):
         return a.shape == b.shape
     return a == b
-
-
-def load_controller(kind: str, model_path: str | Path | None = None, env: Any = None, **kwargs: Any) -> Controller:
-    """Build a controller by name.
-
-    :param kind: ``"tesac"`` (``sb3_colregs.TESAC`` zip), ``"sac"`` (plain SB3 SAC zip, possibly trained on the
-        flattened observation), ``"orca"`` (:class:`~sb3_colregs.control.orca_controller.ORCAController`) or
-        ``"dwa"`` (:class:`~sb3_colregs.control.dwa.DWAController`).
-    :param model_path: the model zip (required for tesac/sac, not allowed for orca/dwa).
-    :param env: the env the controller will drive (required for tesac/sac: the spaces are checked).
-    :param kwargs: configuration passed to the classical controllers (``config=...``).
-    :return: the controller.
-    :raises ValueError: unknown kind, missing or unexpected model path, incompatible model.
-    :raises FileNotFoundError: the model file does not exist.
-    """
-    key = str(kind).lower()
-    if key not in KINDS:
-        raise ValueError(f"unknown controller {kind!r}; choose from {list(KINDS)}")
-    if key in CLASSICAL_KINDS:
-        if model_path is not None:
-            raise ValueError(f"controller {key!r} takes no model file, got {str(model_path)!r}")
-        if key == "orca":
-            from sb3_colregs.control.orca_controller import ORCAController
-
-            return ORCAController(**kwargs)
-        from sb3_colregs.control.dwa import DWAController
-
-        return DWAController(**kwargs)
-    if model_path is None:
-        raise ValueError(f"controller {key!r} needs a model file (--model PATH)")
-    if env is None:
-        raise ValueError(f"controller {key!r} needs the env to check the model's spaces against")
-    path = _model_file(model_path)
-    # buffer_size=1: loading must not allocate the training replay buffer (1e6 windows of the paper preset).
-    if key == "tesac":
-        from sb3_colregs.tesac import TESAC as cls
-    else:
-        from stable_baselines3 import SAC as cls
-    try:
-        model = cls.load(path, device="cpu", buffer_size=1)
-    except Exception as exc:
-        raise ValueError(f"controller {key!r}: could not load {str(path)!r} as a {cls.__name__} model: {exc}") from exc
-    return SB3Controller(model, env, name=key)

@@ -2,7 +2,7 @@
 
 After Fox, Burgard & Thrun, "The dynamic window approach to collision avoidance", IEEE Robotics & Automation
 Magazine 4(1), 1997, with the vessel's own model instead of unicycle arcs (as Loe 2008 did for the Viknes 830
-USV, ``reference/vessels.md``). Each decision step:
+USV, ``docs/reference/vessels.md``). Each decision step:
 
 1. *Dynamic window.* Candidate commands are what the actuators can reach within this decision period ``dt``:
    rudder ``δ_c ∈ [δ − δ'_max dt, δ + δ'_max dt] ∩ [−δ_max, δ_max]`` (``n_rudder`` values, plus exactly the
@@ -12,7 +12,7 @@ USV, ``reference/vessels.md``). Each decision step:
 2. *Rollout.* All candidates are integrated at once with the exact Nomoto model
    (``VesselBatch.repeat(0, M)``, the current at each clone's position) over ``horizon`` s: the candidate
    command is held for ``commit_time`` s, after which the clone holds the heading it has reached (the
-   :class:`~sb3_colregs.control.steering.HeadingController`), i.e. each candidate is a *manoeuvre* — a turn of
+   :class:`~sb3_colregs.navigation.steering.HeadingController`), i.e. each candidate is a *manoeuvre* — a turn of
    a size set by δ_c, then a straight leg — not an endless circle (a held rudder above ~6° turns the Viknes
    at its 15°/s cap). Defaults: horizon ``max(60 s, 3 T)``, commit time ``T`` (T = T1 + T2 − T3, the yaw time
    constant: 10 s and 60 s for the Viknes 830, 107 s and 322 s for the Mariner).
@@ -48,7 +48,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sb3_colregs.control.base import ClassicalController
-from sb3_colregs.control.steering import HeadingController, lookahead_point
+from sb3_colregs.navigation.steering import HeadingController, lookahead_point
 from sb3_colregs.world.vessel import VesselParams
 
 

@@ -3,19 +3,19 @@
 Each decision step:
 
 1. *Preferred velocity* (ground frame): toward the line-of-sight point ``lookahead`` m ahead on the D* Lite
-   route (:func:`~sb3_colregs.control.steering.lookahead_point`) at the cruise speed.
+   route (:func:`~sb3_colregs.navigation.steering.lookahead_point`) at the cruise speed.
 2. *ORCA* (:mod:`sb3_colregs.control.orca`, RVO2 semantics) for the own ship only, against the targets within
    ``neighbour_range``, with ``responsibility = 1.0``: targets follow their own rules and do not reciprocate,
    so the own ship takes the whole avoidance. Radii: own ship ``L_os/2 + safety_margin``, targets ``L_j/2``,
    so ORCA keeps the passing distance at or above ``(L_os + L_j)/2 + safety_margin``. The default margin,
    150 m, is the safe passing distance R_min = 100 m of the COLREGs scorer (``ColregsConfig.r_min``,
-   ``reference/colregs.md``) plus 50 m for the lag of the heading loop (the ship cannot take the new velocity
+   ``docs/reference/colregs.md``) plus 50 m for the lag of the heading loop (the ship cannot take the new velocity
    at once). The default time horizon, 120 s, starts the avoidance 1.2 km before a head-on meeting at 2 × 5
    m/s, inside the scorer's stage-3 range of 1.1 km … 2.5 km where action is expected. The velocity disc is
    ``U_max`` (ground speed). ORCA knows no COLREGs: it passes on whichever side is nearer, which is what the
    paper's compliance figure for this baseline reflects.
 3. *Commands*: the chosen ground velocity minus the current at the own ship is the velocity through water;
-   its direction is the heading command of the :class:`~sb3_colregs.control.steering.HeadingController`
+   its direction is the heading command of the :class:`~sb3_colregs.navigation.steering.HeadingController`
    (turn-rate cap and rudder saturation respected), its magnitude, clipped to [U_min, U_max], is the speed
    command.
 
@@ -31,7 +31,7 @@ import numpy as np
 
 from sb3_colregs.control.base import ClassicalController
 from sb3_colregs.control.orca import orca_lines, solve_orca
-from sb3_colregs.control.steering import HeadingController, lookahead_point
+from sb3_colregs.navigation.steering import HeadingController, lookahead_point
 
 _STOP = 1e-6  # m/s: below this the ORCA velocity is "stop" and the heading command is kept
 

@@ -1,30 +1,32 @@
-"""Gymnasium environments, scenarios, observations, reward and episode metrics.
+"""Gymnasium environments: the ColregsNav env, its observation, reward and episode metrics.
 
-Names are imported lazily (``sb3_colregs.world`` imports the scenario specs from here, and the env imports the
-world, so eager imports would be circular).
+Layer 5 (``docs/architecture.md``). The scenario specs and generators it takes live below it, in
+:mod:`sb3_colregs.world.spec` and :mod:`sb3_colregs.scenarios`; they are re-exported here because an env user
+builds scenarios next to the env.
 """
 
-from __future__ import annotations
+from sb3_colregs.envs.graph_features import edge_features
+from sb3_colregs.envs.metrics import EpisodeMetrics, episode_metrics, pooled_compliance_rate
+from sb3_colregs.envs.nav import ColregsNavEnv, NavConfig
+from sb3_colregs.envs.observation import ObservationBuilder
+from sb3_colregs.envs.reward import RewardConfig
+from sb3_colregs.scenarios import GENERATORS, generate
+from sb3_colregs.world.spec import CurrentSpec, IslandSpec, OwnShipSpec, ScenarioSpec, TargetSpec
 
-from sb3_colregs._lazy import lazy_getattr
-
-_LAZY = {
-    "ColregsNavEnv": "sb3_colregs.envs.nav",
-    "NavConfig": "sb3_colregs.envs.nav",
-    "RewardConfig": "sb3_colregs.envs.reward",
-    "ObservationBuilder": "sb3_colregs.envs.observation",
-    "ScenarioSpec": "sb3_colregs.envs.scenarios",
-    "OwnShipSpec": "sb3_colregs.envs.scenarios",
-    "TargetSpec": "sb3_colregs.envs.scenarios",
-    "IslandSpec": "sb3_colregs.envs.scenarios",
-    "CurrentSpec": "sb3_colregs.envs.scenarios",
-    "VortexSpec": "sb3_colregs.envs.scenarios",
-    "GENERATORS": "sb3_colregs.envs.generators",
-    "generate": "sb3_colregs.envs.generators",
-    "edge_features": "sb3_colregs.envs.graph_features",
-    "episode_metrics": "sb3_colregs.envs.metrics",
-}
-__all__ = sorted(_LAZY)
-
-
-__getattr__ = lazy_getattr("sb3_colregs.envs", _LAZY)
+__all__ = [
+    "GENERATORS",
+    "ColregsNavEnv",
+    "CurrentSpec",
+    "EpisodeMetrics",
+    "IslandSpec",
+    "NavConfig",
+    "ObservationBuilder",
+    "OwnShipSpec",
+    "RewardConfig",
+    "ScenarioSpec",
+    "TargetSpec",
+    "edge_features",
+    "episode_metrics",
+    "generate",
+    "pooled_compliance_rate",
+]

@@ -8,7 +8,7 @@ used by the tests (and by anyone who wants to inspect what the network sees).
 
 Edge features follow the paper (Chen et al. 2025, Sec. 3.3.1): distance d, relative bearing β
 (as cos, sin), relative speed |v_rel|, relative heading ψ_rel (as cos, sin), DCPA and TCPA.
-CPA geometry as in ``reference/colregs.md``: TCPA = −(p·v)/|v|², DCPA = |p × v|/|v|, |v| = 0 ⇒
+CPA geometry as in ``docs/reference/colregs.md``: TCPA = −(p·v)/|v|², DCPA = |p × v|/|v|, |v| = 0 ⇒
 TCPA = 0, DCPA = |p|.
 """
 

@@ -11,15 +11,20 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from sb3_colregs.colregs import Encounter
-from sb3_colregs.envs.generators import GENERATORS, generate
-from sb3_colregs.envs.metrics import episode_metrics
+from sb3_colregs.envs.metrics import EpisodeMetrics, episode_metrics
 from sb3_colregs.envs.observation import ObservationBuilder
-from sb3_colregs.envs.reward import RewardConfig, compliance_term, efficiency_term, safety_term, total_reward
-from sb3_colregs.envs.scenarios import ScenarioSpec
-from sb3_colregs.planning.coordinator import Coordinator, CoordinatorConfig, UnreachableGoalError
-from sb3_colregs.planning.ekf import MultiTargetTracker
-from sb3_colregs.units import wrap_to_pi
+from sb3_colregs.envs.reward import (
+    RewardConfig,
+    RoleReference,
+    compliance_term,
+    efficiency_term,
+    safety_term,
+    total_reward,
+)
+from sb3_colregs.navigation import NavigationConfig, NavigationStack
+from sb3_colregs.planning.coordinator import Coordinator, CoordinatorConfig, Guidance, UnreachableGoalError
+from sb3_colregs.scenarios import GENERATORS, generate
+from sb3_colregs.world.spec import ScenarioSpec
 from sb3_colregs.world.world import World, WorldConfig
 
 _FILE_SUFFIXES = (".yaml", ".yml", ".json")
@@ -45,7 +50,8 @@ class NavConfig:
         (at most once per target until it is past: a replan costs 0.1–1 s of planner time).
     :param radar_period: s between radar fixes fed to the EKF target tracker (targets inside 1.2 × the COLREGs
         detection range only: farther ones cannot trigger a risk replan).
-    :param radar_std: σ of the radar position fixes in m (NTNU colav-simulator radar: 8 m, ``vessels.md``).
+    :param radar_std: σ of the radar position fixes in m (NTNU colav-simulator radar: 8 m,
+        ``docs/reference/vessels.md``).
     :param prediction_horizon: s of EKF prediction turned into planner costs.
     :param current_aware_planning: plan in travel time through the current (when the scenario has one).
     :param coordinator: settings of the global–local coordinator.
@@ -91,6 +97,20 @@ class NavConfig:
                 raise ValueError(f"NavConfig.{name} must be a {cls.__name__}")
         if not self.world.record:
             raise ValueError("NavConfig.world.record must be True: episode metrics need the trajectory")
+
+    def navigation(self) -> NavigationConfig:
+        """The own ship's :class:`~sb3_colregs.navigation.NavigationConfig` implied by these options.
+
+        The risk replan uses the reward's safe distance and the COLREGs range; only targets inside
+        1.2 × that range are tracked, since farther ones cannot trigger it.
+        """
+        r_colregs = self.world.colregs.r_colregs
+        return NavigationConfig(
+            dt=self.dt, radar_period=self.radar_period, radar_std=self.radar_std,
+            radar_range=min(self.sensor_range, 1.2 * r_colregs), risk_replan_time=self.risk_replan_time,
+            risk_dcpa=self.reward.d_safe, r_colregs=r_colregs, prediction_horizon=self.prediction_horizon,
+            current_aware_planning=self.current_aware_planning, coordinator=self.coordinator,
+        )
 
 
 class ColregsNavEnv(gym.Env):
@@ -186,8 +206,8 @@ class ColregsNavEnv(gym.Env):
         self.observation_space = self._builder.observation_space
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         self.world: World | None = None
-        self.coordinator: Coordinator | None = None
-        self.guidance: Any = None
+        self.navigation = NavigationStack(self.config.navigation())
+        self.guidance: Guidance | None = None
         self._renderer: Any = None
 
     # ------------------------------------------------------------------ scenarios
@@ -255,6 +275,11 @@ class ColregsNavEnv(gym.Env):
             raise RuntimeError("ColregsNavEnv: call reset() first")
         return self.world
 
+    @property
+    def coordinator(self) -> Coordinator | None:
+        """The own ship's global–local coordinator (route, replan log), None before the first reset."""
+        return self.navigation.coordinator
+
     # ------------------------------------------------------------------ reset
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
@@ -262,157 +287,76 @@ class ColregsNavEnv(gym.Env):
         spec = self._next_spec()
         world = World(spec, self.np_random, cfg.world)
         cruise = spec.own_ship.speed if spec.own_ship.speed > 0 else 0.5 * world.params[0].U_max
-        current = world.current if (cfg.current_aware_planning and not world.current.is_zero) else None
-        coordinator = Coordinator(world.chart, cfg.coordinator, current=current,
-                                  ship_speed=cruise if current is not None else None)
         try:
-            coordinator.plan(world.fleet.position[0], world.goal)
+            guidance = self.navigation.reset(world, self.np_random, cruise_speed=cruise)
         except UnreachableGoalError as exc:
             msg = f"scenario {spec.name!r} (seed {seed}): no route from the start to the goal: {exc}"
             raise ValueError(msg) from exc
-        self.world, self.coordinator, self.scenario_spec = world, coordinator, spec
-        route_length = _polyline_length(coordinator.route)
+        self.world, self.scenario_spec, self.guidance = world, spec, guidance
+        route_length = _polyline_length(self.navigation.route)
         self.time_limit = spec.time_limit or cfg.time_limit_factor * route_length / cruise + cfg.time_limit_margin
-        self._tracker = MultiTargetTracker("cv", meas_std=cfg.radar_std)
-        self._pending_fixes: list[tuple[list[int], np.ndarray, np.ndarray]] = []
-        self._next_fix = 0.0
-        self._risk_time = 0.0
-        self._risk_replanned = np.zeros(world.n_targets, dtype=bool)
         self._speed_cmd_frac = float(self.commands_to_action(0.0, spec.own_ship.speed)[1])
-        self._latched_course = np.zeros(world.n_targets)
-        self._latched_speed = np.ones(world.n_targets)
-        self._prev_roles = np.zeros(world.n_targets, dtype=np.int8)
-        self._last_rudder_frac = 0.0
-        self._radar_fix()
-        self.guidance = coordinator.update(world.fleet.position[0], float(world.fleet.heading[0]), world.time)
         obs = self._builder.reset(self._frame())
-        self._track_roles()
+        self._reference = RoleReference(world.n_targets)
+        self._reference.update(world.roles, float(world.fleet.cog[0]), float(world.fleet.speed[0]))
         self._episode_return = 0.0
         return obs, {"scenario": spec.name, "time_limit": self.time_limit, "route_length_m": route_length}
 
     # ------------------------------------------------------------------ step
     def step(self, action: np.ndarray):
         world = self._require_world()
-        a = np.asarray(action, dtype=np.float64)
-        if a.shape != (2,):
-            raise ValueError(f"action must have shape (2,), got {a.shape}")
-        if not np.all(np.isfinite(a)):
-            raise ValueError(f"action must be finite, got {a.tolist()}; the env state is unchanged")
-        cfg = self.config
-        a = np.clip(a, -1.0, 1.0)
-        p = world.params[0]
-        rudder_cmd, speed_cmd = self.action_to_commands(a)
+        a = _checked_action(action)
         prev_goal, prev_speed = world.goal_distance, float(world.fleet.speed[0])
-        world.step(rudder_cmd, speed_cmd, cfg.dt)
+        world.step(*self.action_to_commands(a), self.config.dt)
         self._speed_cmd_frac = float(a[1])
-        fleet = world.fleet
-        self._radar_fix()
-        self._risk_feedback()
-        self.guidance = self.coordinator.update(fleet.position[0], float(fleet.heading[0]), world.time)
-        self._track_roles()
-
-        success = world.goal_distance <= cfg.goal_radius
-        collided = world.collision or world.grounded
-        terminated = bool(success or collided or world.out_of_area)
+        self.guidance = self.navigation.update(world)
+        self._reference.update(world.roles, float(world.fleet.cog[0]), float(world.fleet.speed[0]))
+        success = world.goal_distance <= self.config.goal_radius
+        terminated = bool(success or world.collision or world.grounded or world.out_of_area)
         truncated = bool(not terminated and world.time >= self.time_limit)
+        reward, terms = self._reward(success, prev_goal, prev_speed)
+        self._episode_return += reward
+        near_miss = world.n_targets > 0 and float(world.ranges.min()) < self.config.world.colregs.r_min
+        info: dict[str, Any] = {
+            "reward_terms": terms,
+            "replanned": bool(self.guidance.replanned),
+            "roles": world.roles.copy(),
+            "near_miss": bool(near_miss),
+            "out_of_area": bool(world.out_of_area),
+        }
+        obs = self._builder.push(self._frame())
+        if terminated or truncated:
+            info["episode_metrics"] = self._episode_metrics(bool(success), truncated).to_dict()
+            info["is_success"] = bool(success)
+        return obs, float(reward), terminated, truncated, info
 
-        rc = cfg.reward
+    # ------------------------------------------------------------------ internals
+    def _reward(self, success: bool, prev_goal: float, prev_speed: float) -> tuple[float, dict[str, float]]:
+        """The weighted reward and its three unweighted terms after a step."""
+        world, cfg = self.world, self.config
+        rc, fleet, p = cfg.reward, world.fleet, world.params[0]
+        collided = world.collision or world.grounded
         at_risk = (world.tcpa > 0) & (world.ranges < cfg.world.colregs.r_colregs)
         # Leaving the area is a failed mission, penalised like a collision: without it, driving off the chart
         # would end a stream of negative rewards for free (an exploit SAC finds early in training).
         safety = safety_term(rc, collided or world.out_of_area, world.dcpa, at_risk)
-        cog = float(world.fleet.cog[0])
-        course_change = wrap_to_pi(cog - self._latched_course) if world.n_targets else self._latched_course
-        speed_change = (float(fleet.speed[0]) - self._latched_speed) / np.maximum(self._latched_speed, 0.1)
+        course_change, speed_change = self._reference.changes(float(fleet.cog[0]), float(fleet.speed[0]))
         compliance = compliance_term(rc, world.roles, course_change, speed_change, world.dcpa, world.ranges)
         accel = abs(float(fleet.speed[0]) - prev_speed) / cfg.dt
         efficiency = efficiency_term(rc, prev_goal - world.goal_distance, self.guidance.cross_track_error,
                                      float(fleet.rudder[0]) / p.delta_max, min(accel / p.accel_max, 1.0), success)
         reward = total_reward(rc, safety, compliance, efficiency)
-        self._episode_return += reward
+        return reward, {"safety": safety, "compliance": compliance, "efficiency": efficiency}
 
-        near_miss = world.n_targets > 0 and float(world.ranges.min()) < cfg.world.colregs.r_min
-        level = 2 if (terminated and not world.out_of_area) else (1 if (world.roles.any() or near_miss) else 0)
-        info: dict[str, Any] = {
-            "reward_terms": {"safety": safety, "compliance": compliance, "efficiency": efficiency},
-            "per_level": level,
-            "replanned": bool(self.guidance.replanned),
-            "roles": world.roles.copy(),
-        }
-        obs = self._builder.push(self._frame())
-        if terminated or truncated:
-            metrics = episode_metrics(
-                world.trajectory(), success=bool(success), collision=bool(world.collision),
-                grounding=bool(world.grounded), timeout=truncated, energy_mj=world.energy_mj,
-                colregs_config=cfg.world.colregs,
-            )
-            metrics["out_of_area"] = bool(world.out_of_area and not (success or collided))
-            metrics["scenario"] = self.scenario_spec.name
-            metrics["episode_return"] = self._episode_return
-            metrics["n_replans"] = sum(reason != "initial" for _, reason in self.coordinator.replan_log)
-            info["episode_metrics"] = metrics
-            info["is_success"] = bool(success)
-        return obs, float(reward), terminated, truncated, info
-
-    # ------------------------------------------------------------------ internals
-    def _radar_fix(self) -> None:
-        """Take a noisy radar position fix of every target near the COLREGs range once per radar period.
-
-        The fixes are queued and fused into the EKF tracker only when a prediction is needed (a risk replan):
-        the filter is deterministic given its fixes, so this gives the same estimates as fusing every fix at
-        once, without paying ~0.4 ms per fix on the many steps that never need a prediction.
-        """
-        world, cfg = self.world, self.config
-        if world.n_targets == 0 or world.time + 1e-9 < self._next_fix:
-            return
-        seen = np.flatnonzero(world.ranges <= min(cfg.sensor_range, 1.2 * cfg.world.colregs.r_colregs))
-        if seen.size:
-            pos = world.fleet.position[1:][seen]
-            noisy = pos + self.np_random.normal(0.0, cfg.radar_std, pos.shape)
-            self._pending_fixes.append((seen.tolist(), noisy, world.velocity[1:][seen]))
-        else:
-            self._pending_fixes.append(([], np.zeros((0, 2)), np.zeros((0, 2))))
-        self._next_fix = world.time + cfg.radar_period
-
-    def _fuse_fixes(self) -> None:
-        """Run the EKF tracker over the queued radar fixes (one predict + update per radar period)."""
-        period = self.config.radar_period
-        for ids, z, vel in self._pending_fixes:
-            if len(self._tracker):
-                self._tracker.predict(period)
-            if ids:
-                self._tracker.update(ids, z, velocity=vel)
-        self._pending_fixes.clear()
-
-    def _risk_feedback(self) -> None:
-        """Replan around predicted target tracks after a sustained small DCPA (paper Sec. 3.5)."""
-        world, cfg = self.world, self.config
-        if world.n_targets == 0:
-            return
-        closing = world.tcpa > 0
-        self._risk_replanned &= closing  # a target that is past may trigger again on a new approach
-        danger = closing & (world.ranges < cfg.world.colregs.r_colregs) & (world.dcpa < cfg.reward.d_safe)
-        danger &= ~self._risk_replanned
-        self._risk_time = self._risk_time + cfg.dt if danger.any() else 0.0
-        if self._risk_time >= cfg.risk_replan_time:
-            self._fuse_fixes()
-        if self._risk_time >= cfg.risk_replan_time and len(self._tracker):
-            ids, pred, _ = self._tracker.predict_positions(cfg.prediction_horizon, cfg.radar_period * 5)
-            keep = [k for k, tid in enumerate(ids) if danger[tid]]
-            if keep:
-                self.coordinator.set_predicted_obstacles(pred[keep], cfg.radar_period * 5, replan=True)
-                self._risk_replanned[[ids[k] for k in keep]] = True
-            self._risk_time = 0.0
-
-    def _track_roles(self) -> None:
-        """Remember own course and speed when a role is latched (the reference of the compliance term)."""
+    def _episode_metrics(self, success: bool, truncated: bool) -> EpisodeMetrics:
         world = self.world
-        roles = world.roles
-        new = (roles != self._prev_roles) & (roles != Encounter.NONE)
-        if new.any():
-            self._latched_course[new] = float(world.fleet.cog[0])
-            self._latched_speed[new] = max(float(world.fleet.speed[0]), 0.1)
-        self._prev_roles = roles.copy()
+        return episode_metrics(
+            world.trajectory(), success=success, collision=bool(world.collision), grounding=bool(world.grounded),
+            timeout=truncated, energy_mj=world.energy_mj, colregs_config=self.config.world.colregs,
+            out_of_area=bool(world.out_of_area and not (success or world.collision or world.grounded)),
+            scenario=self.scenario_spec.name, episode_return=self._episode_return,
+            n_replans=self.navigation.n_replans,
+        )
 
     def _frame(self) -> dict[str, np.ndarray]:
         world, cfg, g = self.world, self.config, self.guidance
@@ -454,6 +398,16 @@ class ColregsNavEnv(gym.Env):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+def _checked_action(action: np.ndarray) -> np.ndarray:
+    """The action as float64 clipped to [-1, 1]; a wrong shape or a non-finite value raises ``ValueError``."""
+    a = np.asarray(action, dtype=np.float64)
+    if a.shape != (2,):
+        raise ValueError(f"action must have shape (2,), got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"action must be finite, got {a.tolist()}; the env state is unchanged")
+    return np.clip(a, -1.0, 1.0)
 
 
 def _polyline_length(points: np.ndarray) -> float:

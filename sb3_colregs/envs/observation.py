@@ -1,6 +1,6 @@
 """Observation builder: the per-frame graph of vessels plus the own-ship (ego) vector, stacked over a window.
 
-Layout (``DESIGN.md``): a ``Dict`` of dense padded arrays, window of k frames, oldest first.
+Layout (``docs/design.md``): a ``Dict`` of dense padded arrays, window of k frames, oldest first.
 
 * ``nodes`` (k, N_max, F): row 0 = own ship, then the targets inside the sensor range, nearest first; columns
   :data:`~sb3_colregs.envs.graph_features.NODE_FEATURES` (positions and velocities in the own-ship body frame).

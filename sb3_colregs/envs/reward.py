@@ -17,7 +17,7 @@ starboard, ΔU/U = relative speed change)
     * overtaking give-way (Rules 13, 16): ``C_ot · min(1, |Δχ|/Δχ_ref)`` — any clear course change;
     * stand-on roles (Rule 17): ``−C_so · min(1, |Δχ|/Δχ_ref + |ΔU/U|/ΔU_ref)``; the penalty is waived once the
       give-way ship has clearly failed to act (range inside the stage-3 range and DCPA below D_safe: Rule 17(a)(ii));
-    * 0 without risk. Δχ_ref = 30° is the Rule 8 "readily apparent" course change (``reference/colregs.md``).
+    * 0 without risk. Δχ_ref = 30° is the Rule 8 "readily apparent" course change (``docs/reference/colregs.md``).
 Efficiency
     goal progress ``(d(t−1) − d(t))/progress_scale`` − ``C_path·|CTE|/cte_scale`` − ``C_control·(|δ|/δ_max +
     |U'|/a_max)`` + ``R_goal`` on arrival. The paper writes the control-effort term multiplied by the cross-track
@@ -32,6 +32,7 @@ from dataclasses import asdict, dataclass, fields
 import numpy as np
 
 from sb3_colregs.colregs import Encounter
+from sb3_colregs.units import wrap_to_pi
 
 
 @dataclass(frozen=True)
@@ -109,6 +110,40 @@ def safety_term(cfg: RewardConfig, collided: bool, dcpa: np.ndarray, at_risk: np
     if not inside.any():
         return 0.0
     return -float(np.exp(1.0 - dcpa[inside] / cfg.d_safe).sum())
+
+
+class RoleReference:
+    """The own ship's course and speed at the moment each target's role was latched.
+
+    The compliance term measures Δχ and ΔU/U from these references, so the env keeps one per episode: a role
+    that is latched anew (a change of role included) takes the own ship's course over ground and speed of that
+    step; the reference speed is at least 0.1 m/s so that ΔU/U stays finite.
+
+    :param n_targets: number of targets.
+    """
+
+    def __init__(self, n_targets: int) -> None:
+        self.course = np.zeros(n_targets)
+        self.speed = np.ones(n_targets)
+        self._roles = np.zeros(n_targets, dtype=np.int8)
+
+    def update(self, roles: np.ndarray, course: float, speed: float) -> None:
+        """Latch the references of the targets whose role is new this step.
+
+        :param roles: (M,) latched ``Encounter`` codes.
+        :param course: own course over ground, rad.
+        :param speed: own speed over ground, m/s.
+        """
+        new = (roles != self._roles) & (roles != Encounter.NONE)
+        if new.any():
+            self.course[new] = course
+            self.speed[new] = max(speed, 0.1)
+        self._roles = roles.copy()
+
+    def changes(self, course: float, speed: float) -> tuple[np.ndarray, np.ndarray]:
+        """(M,) course change (rad, + to starboard) and relative speed change since each reference."""
+        course_change = wrap_to_pi(course - self.course) if self.course.size else self.course
+        return course_change, (speed - self.speed) / np.maximum(self.speed, 0.1)
 
 
 def compliance_term(

@@ -32,6 +32,7 @@ import math
 from collections.abc import Iterable, Sequence
 from typing import Any
 
+from sb3_colregs.envs.metrics import pooled_compliance_rate
 from sb3_colregs.units import NM
 
 #: Aggregate metrics in table order: key, label.
@@ -80,9 +81,8 @@ def seed_metrics(records: Sequence[dict[str, Any]]) -> dict[str, float | None]:
     for key, field in (("success_rate_pct", "success"), ("collision_rate_pct", "collision"),
                        ("grounding_rate_pct", "grounding"), ("timeout_rate_pct", "timeout")):
         out[key] = 100.0 * sum(bool(r.get(field, False)) for r in eps) / n
-    n_enc = sum(int(r.get("n_encounters") or 0) for r in eps)
-    n_ok = sum(int(r.get("n_compliant") or 0) for r in eps)
-    out["compliance_rate_pct"] = 100.0 * n_ok / n_enc if n_enc else None
+    rate = pooled_compliance_rate(eps)
+    out["compliance_rate_pct"] = None if rate is None else 100.0 * rate
     won = [r for r in eps if r.get("success")]
     length = _mean(r.get("path_length_m") for r in won)
     out["path_length_km"] = None if length is None else length / 1000.0

@@ -3,7 +3,7 @@
 The observation stores only node kinematics (O(N) per frame); the extractor derives the O(N²)
 edge features here, on whatever device and in whatever float dtype the observation tensor has.
 Definitions and constants are those of :mod:`sb3_colregs.envs.graph_features` (paper Sec. 3.3.1;
-CPA geometry of ``reference/colregs.md``), and ``tests/test_nn.py`` checks both agree.
+CPA geometry of ``docs/reference/colregs.md``), and ``tests/test_nn.py`` checks both agree.
 """
 
 from __future__ import annotations

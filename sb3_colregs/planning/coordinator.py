@@ -61,7 +61,7 @@ class CoordinatorConfig:
     :param acceptance_radius: a waypoint closer than this counts as reached (m).
     :param waypoint_spacing: largest distance between route waypoints (m).
     :param min_turn_radius: turning radius the route must respect (m), e.g. 556 m for the Mariner
-        (``reference/vessels.md``).
+        (``docs/reference/vessels.md``).
     :param land_inflation: distance over which the land cost penalty decays (m), ``Chart.cost_grid``.
     :param land_penalty: extra cost multiplier next to land, ``Chart.cost_grid``.
     :param shortcut_clearance: land clearance of the smoothing's line-of-sight shortcuts (m).

@@ -1,6 +1,6 @@
 """Extended Kalman filter tracking and short-term prediction of target vessels (paper enhancement 3).
 
-Two motion models, state in NED metres / seconds (``DESIGN.md``):
+Two motion models, state in NED metres / seconds (``docs/design.md``):
 
 * ``"cv"`` -- constant velocity, ``x = [n, e, v_n, v_e]``.
 * ``"ct"`` -- coordinated (constant-rate) turn with the turn rate as a state,
@@ -16,7 +16,7 @@ model (``predict(a); predict(b)`` equals ``predict(a + b)``), which matters beca
 arrive at irregular intervals. The CT model adds a turn-rate random walk of density
 ``turn_rate_std²`` (rad²/s³) and reuses the CWNA block for position/velocity (first order in ω·dt).
 
-Measurements are position fixes (north, east). Typical σ (``reference/vessels.md``): radar tracked
+Measurements are position fixes (north, east). Typical σ (``docs/reference/vessels.md``): radar tracked
 range σ ≈ 25 m and bearing 1° (IMO MSC.192(79)); NTNU simulator radar σ_range 8 m, σ_bearing 1°;
 AIS position σ ≈ 5 m. :func:`radar_measurement_covariance` turns a range/bearing σ into the
 Cartesian covariance for :meth:`TargetEKF.update`.
@@ -33,6 +33,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from sb3_colregs.units import check_positive
+
 MODELS = ("cv", "ct")
 _STATE_DIM = {"cv": 4, "ct": 5}
 # Below this |ω·dt| the closed-form CT terms are replaced by their Taylor series (no 0/0).
@@ -40,13 +42,6 @@ _SMALL_TURN = 1e-3
 # Flat (row-major) indices of the non-zero CT Jacobian entries, in the order ct_transition fills them.
 _CT_JAC_ENTRIES = np.array([0, 2, 3, 4, 6, 7, 8, 9, 12, 13, 14, 17, 18, 19, 24])
 _EYE = {n: np.eye(n) for n in (4, 5)}
-
-
-def _check_positive(name: str, value: float) -> float:
-    value = float(value)
-    if not np.isfinite(value) or value <= 0.0:
-        raise ValueError(f"{name} must be a finite number > 0, got {value}")
-    return value
 
 
 def _check_nonnegative(name: str, value: float) -> float:
@@ -74,8 +69,8 @@ def radar_measurement_covariance(
     :return: (2, 2) covariance ``J diag(σ_r², σ_θ²) Jᵀ`` with ``J = ∂(n, e)/∂(r, θ)``.
     """
     _check_nonnegative("range_m", range_m)
-    _check_positive("range_std", range_std)
-    _check_positive("bearing_std", bearing_std)
+    check_positive("range_std", range_std)
+    check_positive("bearing_std", bearing_std)
     c, s = np.cos(bearing), np.sin(bearing)
     jac = np.array([[c, -range_m * s], [s, range_m * c]])
     return jac @ np.diag([range_std**2, bearing_std**2]) @ jac.T
@@ -246,7 +241,7 @@ class TargetEKF:
     """EKF of one target vessel.
 
     :param model: ``"cv"`` (constant velocity) or ``"ct"`` (coordinated turn).
-    :param meas_std: position-fix σ per axis (m); radar ≈ 25 m, AIS ≈ 5 m (``reference/vessels.md``).
+    :param meas_std: position-fix σ per axis (m); radar ≈ 25 m, AIS ≈ 5 m (``docs/reference/vessels.md``).
     :param accel_std: √q of the CWNA acceleration (m/s^1.5). Ships holding course: 0.01–0.1.
     :param turn_rate_std: √q of the white turn acceleration (rad/s^1.5), CT model only.
     :param position: first fix (north, east); if None the first :meth:`update` initialises the filter.
@@ -269,11 +264,11 @@ class TargetEKF:
         init_turn_rate_std: float = np.deg2rad(1.0),
     ) -> None:
         self.model = _check_model(model)
-        self.meas_std = _check_positive("meas_std", meas_std)
+        self.meas_std = check_positive("meas_std", meas_std)
         self.accel_std = _check_nonnegative("accel_std", accel_std)
         self.turn_rate_std = _check_nonnegative("turn_rate_std", turn_rate_std)
-        self.init_velocity_std = _check_positive("init_velocity_std", init_velocity_std)
-        self.init_turn_rate_std = _check_positive("init_turn_rate_std", init_turn_rate_std)
+        self.init_velocity_std = check_positive("init_velocity_std", init_velocity_std)
+        self.init_turn_rate_std = check_positive("init_turn_rate_std", init_turn_rate_std)
         self._r = np.eye(2) * self.meas_std**2
         self._x: np.ndarray | None = None
         self._p: np.ndarray | None = None
@@ -309,7 +304,7 @@ class TargetEKF:
 
     def predict(self, dt: float) -> None:
         """Time update over ``dt`` seconds (> 0)."""
-        dt = _check_positive("dt", dt)
+        dt = check_positive("dt", dt)
         x, p = self._require()
         q = cwna_noise(self.model, dt, self.accel_std, self.turn_rate_std)
         self._x, self._p = batch_predict(self.model, x, p, dt, q)
@@ -356,8 +351,8 @@ def _predict_batch(
     accel_std: float,
     turn_rate_std: float,
 ) -> tuple[np.ndarray, np.ndarray]:
-    horizon_s = _check_positive("horizon_s", horizon_s)
-    dt = _check_positive("dt", dt)
+    horizon_s = check_positive("horizon_s", horizon_s)
+    dt = check_positive("dt", dt)
     k = round(horizon_s / dt)
     if k < 1:
         raise ValueError(f"horizon_s ({horizon_s}) must be at least dt ({dt})")
@@ -398,12 +393,12 @@ class MultiTargetTracker:
         max_coast_s: float = 120.0,
     ) -> None:
         self.model = _check_model(model)
-        self.meas_std = _check_positive("meas_std", meas_std)
+        self.meas_std = check_positive("meas_std", meas_std)
         self.accel_std = _check_nonnegative("accel_std", accel_std)
         self.turn_rate_std = _check_nonnegative("turn_rate_std", turn_rate_std)
-        self.init_velocity_std = _check_positive("init_velocity_std", init_velocity_std)
-        self.init_turn_rate_std = _check_positive("init_turn_rate_std", init_turn_rate_std)
-        self.max_coast_s = _check_positive("max_coast_s", max_coast_s)
+        self.init_velocity_std = check_positive("init_velocity_std", init_velocity_std)
+        self.init_turn_rate_std = check_positive("init_turn_rate_std", init_turn_rate_std)
+        self.max_coast_s = check_positive("max_coast_s", max_coast_s)
         n = _STATE_DIM[model]
         self._ids: list[int] = []
         self._x = np.zeros((0, n))
@@ -446,7 +441,7 @@ class MultiTargetTracker:
 
     def predict(self, dt: float) -> None:
         """Time update of every track; drops tracks coasting longer than ``max_coast_s``."""
-        dt = _check_positive("dt", dt)
+        dt = check_positive("dt", dt)
         if not self._ids:
             return
         q = self._q_cache.get(dt)

@@ -1,6 +1,6 @@
 """Shared grid graph of the planners: neighbour offsets, edge costs, heuristic.
 
-The chart grid follows the chart convention of ``DESIGN.md``: cell ``(i, j)`` = (row, column), row ``i``
+The chart grid follows the chart convention of ``docs/design.md``: cell ``(i, j)`` = (row, column), row ``i``
 increases northward (x), column ``j`` eastward (y), so the unit vector of a move ``(di, dj)`` is ``(di, dj)/|·|``
 in (north, east) components.
 
@@ -23,7 +23,7 @@ without bounds checks; per direction ``d`` a list ``factor[d][a] = L · cell_siz
 
 Heuristic: octile distance (Manhattan for 4-connectivity, which is the exact free-space metric there and still
 consistent) times ``cell_size``, divided by ``V + |c|_max`` for travel times (``G ≤ V + |c|`` on every edge, so it
-stays admissible and consistent, ``DESIGN.md``).
+stays admissible and consistent, ``docs/design.md``).
 """
 
 from __future__ import annotations

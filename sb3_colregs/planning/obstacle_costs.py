@@ -9,12 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-
-def _check_positive(name: str, value: float) -> float:
-    value = float(value)
-    if not np.isfinite(value) or value <= 0.0:
-        raise ValueError(f"{name} must be a finite number > 0, got {value}")
-    return value
+from sb3_colregs.units import check_positive
 
 
 class GridGeometry:
@@ -31,7 +26,7 @@ class GridGeometry:
 
     def __init__(self, n_min: float, e_min: float, resolution: float, shape: tuple[int, int]) -> None:
         self.n_min, self.e_min = float(n_min), float(e_min)
-        self.resolution = _check_positive("resolution", resolution)
+        self.resolution = check_positive("resolution", resolution)
         if len(shape) != 2 or min(shape) < 1:
             raise ValueError(f"shape must be (rows >= 1, cols >= 1), got {shape}")
         self.shape = (int(shape[0]), int(shape[1]))
@@ -141,11 +136,11 @@ def obstacle_multipliers(
     pos = np.asarray(predicted_positions, dtype=np.float64)
     if pos.ndim != 3 or pos.shape[2] != 2 or not np.all(np.isfinite(pos)):
         raise ValueError(f"predicted_positions must be finite (m, k, 2), got shape {pos.shape}")
-    _check_positive("radius_m", radius_m)
+    check_positive("radius_m", radius_m)
     factor = float(factor)
     if not np.isfinite(factor) or factor <= 1.0:
         raise ValueError(f"factor must be finite and > 1, got {factor}")
-    dt = _check_positive("dt", dt)
+    dt = check_positive("dt", dt)
     decay_s = float(decay_s)
     if not decay_s > 0.0:
         raise ValueError(f"decay_s must be > 0 (inf allowed), got {decay_s}")

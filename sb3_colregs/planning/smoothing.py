@@ -13,7 +13,7 @@ Pipeline of :func:`smooth_path`:
    chord length as parameter and both end points pinned by large weights. The penalty ``λ`` is the
    smallest one (log-bisection) for which the spline's curvature stays below ``1 / min_turn_radius``:
    a turning circle is what a ship can actually follow (Mariner: ≈ 556 m at 35° rudder,
-   ``reference/vessels.md``).
+   ``docs/reference/vessels.md``).
 3. **Land repair.** Where the spline enters land (checked with ``chart.segments_clear`` on a fine
    sampling), the weights of the path points within one turning radius of the crossing are raised
    ×10 and the spline is refitted with the same λ: the curve is pulled back to the raw path, which is

@@ -5,20 +5,20 @@ Import paths are stored in checkpoints; keep them stable.
 
 from sb3_colregs.tesac.buffers import (
     DEFAULT_LEVEL_FLOORS,
-    PER_LEVEL_KEY,
     FrameReplayBuffer,
     PrioritizedDictReplayBufferSamples,
     PrioritizedFrameReplayBuffer,
+    priority_level,
 )
 from sb3_colregs.tesac.sum_tree import SumTree
 from sb3_colregs.tesac.tesac import TESAC
 
 __all__ = [
     "DEFAULT_LEVEL_FLOORS",
-    "PER_LEVEL_KEY",
     "TESAC",
     "FrameReplayBuffer",
     "PrioritizedDictReplayBufferSamples",
     "PrioritizedFrameReplayBuffer",
     "SumTree",
+    "priority_level",
 ]

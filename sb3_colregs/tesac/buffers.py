@@ -1,6 +1,6 @@
 """Replay buffers for windowed ``Dict`` observations that store every frame once.
 
-The env (``DESIGN.md``, "Observation") returns a ``Dict`` whose every key has a leading window axis of k frames,
+The env (``docs/design.md`` "Observation") returns a ``Dict`` whose every key has a leading window axis of k frames,
 oldest first; at reset the window holds k copies of the first frame and each step it slides by one. Stored
 whole, as SB3's :class:`~stable_baselines3.common.buffers.DictReplayBuffer` does, each transition costs 2k
 frames (``obs`` and ``next_obs``). Here each transition stores two frames: the newest frame of ``obs`` and the
@@ -24,6 +24,7 @@ Windows are never completed from another episode or from overwritten slots.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -35,14 +36,33 @@ from stable_baselines3.common.vec_env import VecNormalize
 
 from sb3_colregs.tesac.sum_tree import SumTree
 
-#: ``info`` key with the paper's replay priority level of a step: 0 normal, 1 rule-relevant encounter,
-#: 2 key event (collision, grounding, goal). A missing key means 0.
-PER_LEVEL_KEY = "per_level"
 N_PER_LEVELS = 3
 #: Default priority floors per level, as multiples of the running mean TD priority (see
 #: :class:`PrioritizedFrameReplayBuffer`): normal steps have no floor (plain PER), rule-relevant steps are
 #: replayed at least twice as often as an average transition, key events at least five times.
 DEFAULT_LEVEL_FLOORS: tuple[float, float, float] = (0.0, 2.0, 5.0)
+
+
+def priority_level(info: Mapping[str, Any], done: bool) -> int:
+    """The paper's replay priority level of a step, from the facts a ColregsNav env reports in ``info``.
+
+    2 (key event): the episode *terminated* here (goal, collision or grounding; not a time-limit truncation,
+    which SB3 marks ``info["TimeLimit.truncated"]``, and not leaving the chart, ``info["out_of_area"]``, a failed
+    mission with nothing to learn about the rules). 1 (rule-relevant): some target has a latched COLREGs role
+    (``info["roles"]``) or is inside the near-miss range (``info["near_miss"]``). 0 otherwise, also for any env
+    that reports none of these keys (plain PER).
+
+    :param info: the step's info dict.
+    :param done: the vector env's done flag of the step.
+    :return: 0, 1 or 2.
+    """
+    terminated = bool(done) and not info.get("TimeLimit.truncated", False)
+    if terminated and not info.get("out_of_area", False):
+        return 2
+    roles = info.get("roles")
+    if info.get("near_miss", False) or (roles is not None and np.any(roles)):
+        return 1
+    return 0
 
 
 class PrioritizedDictReplayBufferSamples(NamedTuple):
@@ -183,7 +203,7 @@ class FrameReplayBuffer(DictReplayBuffer):
             if not np.array_equal(next_w[key][:, :-1], obs_w[key][:, 1:]):
                 raise ValueError(
                     f"next_obs[{key!r}] is not obs[{key!r}] slid by one frame: the observation window must drop "
-                    "its oldest frame and append the new one each step (DESIGN.md, Observation)"
+                    "its oldest frame and append the new one each step (docs/design.md, Observation)"
                 )
             axes = tuple(range(1, obs_w[key].ndim))
             cont &= np.all(obs_w[key] == self._last_next[key], axis=axes)
@@ -366,7 +386,7 @@ class PrioritizedFrameReplayBuffer(FrameReplayBuffer):
     over all samplable transitions (as OpenAI baselines; independent of the batch). New transitions get the
     largest priority set so far (initially 1), raised to their floor.
 
-    Priority levels (the paper's three-level PER; ``info["per_level"]``, missing ⇒ 0): ``floor[level] · m``
+    Priority levels (the paper's three-level PER, :func:`priority_level` of each step): ``floor[level] · m``
     where ``m`` is a running mean of the TD priorities ``(|δ| + ε)^α`` over the buffer (initially 1; updated
     at each :meth:`update_priorities` as an exponential moving average, rate :attr:`MEAN_RATE`, of the batch
     estimate ``mean_i((|δ_i| + ε)^α · Σp / (N·p_i))``, which is importance-corrected so that it estimates the
@@ -429,14 +449,10 @@ class PrioritizedFrameReplayBuffer(FrameReplayBuffer):
         done: np.ndarray,
         infos: list[dict[str, Any]],
     ) -> None:
-        """Store one transition per env (see :meth:`FrameReplayBuffer.add`); ``info["per_level"]`` sets the
-        priority level (missing: 0)."""
-        levels = np.zeros(self.n_envs, dtype=np.uint8)
-        for i, info in enumerate(infos):
-            level = info.get(PER_LEVEL_KEY, 0)
-            if level not in (0, 1, 2):
-                raise ValueError(f"info[{PER_LEVEL_KEY!r}] must be 0, 1 or 2, got {level!r} (env {i})")
-            levels[i] = level
+        """Store one transition per env (see :meth:`FrameReplayBuffer.add`); :func:`priority_level` of each
+        step's info and done flag sets its priority level."""
+        levels = np.array([priority_level(info, d) for info, d in zip(infos, np.asarray(done).reshape(-1))],
+                          dtype=np.uint8)
         self._pending_levels = levels  # validated before anything is written
         super().add(obs, next_obs, action, reward, done, infos)
 

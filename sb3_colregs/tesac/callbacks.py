@@ -27,6 +27,8 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.evaluation import evaluate_policy
 from stable_baselines3.common.vec_env import VecEnv
 
+from sb3_colregs.envs.metrics import pooled_compliance_rate
+
 _OPS: dict[str, Callable[[float, float], bool]] = {
     ">": operator.gt,
     "<": operator.lt,
@@ -85,8 +87,9 @@ def evaluate_episodes(
     :param env: evaluation VecEnv of ColregsNav envs.
     :param n_episodes: number of episodes.
     :param deterministic: deterministic actions.
-    :return: ``(aggregates, per-episode metrics)``; rates in [0, 1], ``compliance_rate`` the mean over
-        episodes that had at least one encounter (NaN when none had).
+    :return: ``(aggregates, per-episode metrics)``; rates in [0, 1]. ``compliance_rate`` is the project's one
+        definition, :func:`~sb3_colregs.envs.metrics.pooled_compliance_rate` (compliant encounters / encounters,
+        pooled over the episodes), NaN when no episode had an encounter (so that a criterion on it never holds).
     """
     episodes: list[dict[str, Any]] = []
 
@@ -103,8 +106,8 @@ def evaluate_episodes(
         f"{key}_rate": float(np.mean([bool(ep[key]) for ep in episodes]))
         for key in ("success", "collision", "grounding", "timeout")
     }
-    compliance = [ep["compliance_rate"] for ep in episodes if ep.get("compliance_rate") is not None]
-    rates["compliance_rate"] = float(np.mean(compliance)) if compliance else float("nan")
+    compliance = pooled_compliance_rate(episodes)
+    rates["compliance_rate"] = float("nan") if compliance is None else float(compliance)
     rates["mean_reward"] = float(np.mean(rewards))
     return rates, episodes
 

@@ -18,8 +18,8 @@ from typing import Any
 
 import numpy as np
 
-from sb3_colregs.control.steering import HeadingController
 from sb3_colregs.envs.nav import ColregsNavEnv
+from sb3_colregs.navigation.steering import HeadingController
 from sb3_colregs.tesac.buffers import FrameReplayBuffer
 from sb3_colregs.tesac.tesac import DEMO_ACTION_BOUND
 
@@ -29,7 +29,7 @@ def guidance_action(env: ColregsNavEnv, lookahead: float = 200.0, speed: float =
     heading → turn-rate → rudder cascade of the classical baselines.
 
     Heading command ``ψ_d = route course − atan(cte / lookahead)`` (cte + = starboard of the route, so steer to
-    port), rudder from :class:`~sb3_colregs.control.steering.HeadingController`. The cascade feeds back the yaw
+    port), rudder from :class:`~sb3_colregs.navigation.steering.HeadingController`. The cascade feeds back the yaw
     rate; a proportional law on the heading error alone would limit-cycle on this plant (T ≈ 10 s of yaw lag,
     turn-rate cap from ~6° of rudder): the first version of this controller did, weaving ±15°/s at full rudder
     with a ~14 s period, and the policy cloned from it weaved too.

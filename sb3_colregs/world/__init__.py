@@ -1,31 +1,38 @@
-"""The vessel world: dynamics, vessel classes, chart, currents, traffic, energy and the World itself.
+"""The vessel world: dynamics, vessel classes, chart, currents, traffic, energy, the scenario spec and the World.
 
-Names are imported lazily (the World needs the scenario specs of ``sb3_colregs.envs``, whose env needs the World).
+Layer 2 (``docs/architecture.md``): imports only :mod:`sb3_colregs.colregs` and :mod:`sb3_colregs.units` below it.
 """
 
-from __future__ import annotations
+from sb3_colregs.colregs.trajectory import Trajectory
+from sb3_colregs.world.autopilot import HeadingAutopilot
+from sb3_colregs.world.chart import Chart
+from sb3_colregs.world.current import CurrentField, Vortex
+from sb3_colregs.world.dynamics import VesselBatch
+from sb3_colregs.world.energy import EnergyMeter
+from sb3_colregs.world.spec import CurrentSpec, IslandSpec, OwnShipSpec, ScenarioSpec, TargetSpec
+from sb3_colregs.world.traffic import BehaviourSpec, Traffic
+from sb3_colregs.world.vessel import VESSEL_CLASSES, VesselParams, get_vessel_class
+from sb3_colregs.world.world import RelativeKinematics, World, WorldConfig
 
-from sb3_colregs._lazy import lazy_getattr
-
-_LAZY = {
-    "World": "sb3_colregs.world.world",
-    "WorldConfig": "sb3_colregs.world.world",
-    "VesselBatch": "sb3_colregs.world.dynamics",
-    "VesselParams": "sb3_colregs.world.vessel",
-    "VESSEL_CLASSES": "sb3_colregs.world.vessel",
-    "get_vessel_class": "sb3_colregs.world.vessel",
-    "Chart": "sb3_colregs.world.chart",
-    "random_islands": "sb3_colregs.world.islands",
-    "CurrentField": "sb3_colregs.world.current",
-    "Vortex": "sb3_colregs.world.current",
-    "Traffic": "sb3_colregs.world.traffic",
-    "BehaviourSpec": "sb3_colregs.world.traffic",
-    "HeadingAutopilot": "sb3_colregs.world.autopilot",
-    "EnergyMeter": "sb3_colregs.world.energy",
-    "Trajectory": "sb3_colregs.world.trajectory",
-    "place_on_collision_course": "sb3_colregs.world.encounter_geometry",
-}
-__all__ = sorted(_LAZY)
-
-
-__getattr__ = lazy_getattr("sb3_colregs.world", _LAZY)
+__all__ = [
+    "VESSEL_CLASSES",
+    "BehaviourSpec",
+    "Chart",
+    "CurrentField",
+    "CurrentSpec",
+    "EnergyMeter",
+    "HeadingAutopilot",
+    "IslandSpec",
+    "OwnShipSpec",
+    "RelativeKinematics",
+    "ScenarioSpec",
+    "TargetSpec",
+    "Traffic",
+    "Trajectory",
+    "VesselBatch",
+    "VesselParams",
+    "Vortex",
+    "World",
+    "WorldConfig",
+    "get_vessel_class",
+]

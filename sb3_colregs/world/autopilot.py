@@ -1,7 +1,7 @@
 """Vectorised heading autopilot: PD (+ optional I) with gains from Nomoto pole placement.
 
 For the first-order Nomoto model ``T r' + r = K δ`` (second-order models use the equivalent
-T = T1 + T2 − T3, ``reference/vessels.md``) and the control law
+T = T1 + T2 − T3, ``docs/reference/vessels.md``) and the control law
 
     δ_c = sat(Kp ψ̃ − Kd r + Ki ∫ψ̃ dt, ±δ_max),   ψ̃ = wrap_to_pi(ψ_d − ψ),
 

@@ -1,7 +1,7 @@
 """The nautical chart of a scenario: islands, occupancy grid, distance field and fast land queries.
 
 Islands are shapely polygons in (north, east) coordinates (shapely ``x`` = north, ``y`` = east, metres,
-``DESIGN.md``). They are rasterised once per scenario onto a grid whose row ``i`` / column ``j`` cell has
+``docs/design.md``). They are rasterised once per scenario onto a grid whose row ``i`` / column ``j`` cell has
 its centre at ``(north_min + (i + 0.5)·res, east_min + (j + 0.5)·res)``. Every cell gets a class:
 
 * *water* / *land*: the closed cell square does not meet the coastline, so the whole cell is water / land;

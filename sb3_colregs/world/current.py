@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from numbers import Real
 from typing import Any
 
 import numpy as np
@@ -55,11 +56,15 @@ class Vortex:
     core_radius: float
 
     def __post_init__(self) -> None:
-        for name in ("north", "east", "circulation"):
-            if not math.isfinite(getattr(self, name)):
-                raise ValueError(f"Vortex.{name} must be finite, got {getattr(self, name)}")
-        if not (math.isfinite(self.core_radius) and self.core_radius > 0.0):
-            raise ValueError(f"Vortex.core_radius must be a finite number > 0 (m), got {self.core_radius}")
+        # The scenario spec holds Vortex objects directly, so this is also the validation of scenario files:
+        # reject what YAML can produce by mistake (bools, strings) and store plain floats.
+        for name in ("north", "east", "circulation", "core_radius"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, Real) or not math.isfinite(value):
+                raise ValueError(f"{name}: must be a finite number, got {value!r}")
+            object.__setattr__(self, name, float(value))
+        if self.core_radius <= 0.0:
+            raise ValueError(f"core_radius: must be > 0 (m), got {self.core_radius!r}")
 
     def tangential_speed(self, r: np.ndarray | float) -> np.ndarray:
         """v_θ(r) = Γ/(2π r)·(1 − exp(−r²/r_c²)) (signed; 0 at r = 0)."""

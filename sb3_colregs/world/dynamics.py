@@ -1,7 +1,7 @@
 """Batched vessel dynamics: second-order Nomoto yaw, rudder servo, turn-rate cap, first-order surge.
 
 :class:`VesselBatch` integrates n vessels at once (numpy float64, one row per vessel, each with its
-own :class:`~sb3_colregs.world.vessel.VesselParams`). Model (``reference/vessels.md``):
+own :class:`~sb3_colregs.world.vessel.VesselParams`). Model (``docs/reference/vessels.md``):
 
 - rudder servo ``δ' = sat((sat(δ_c, ±δ_max) − δ)/T_δ, ±δ'_max)`` and surge
   ``U' = sat((sat(U_c, [U_min, U_max]) − U)/T_U, −decel_max, accel_max)``;

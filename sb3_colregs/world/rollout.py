@@ -21,8 +21,8 @@ import numpy as np
 
 from sb3_colregs.colregs.encounters import Encounter
 from sb3_colregs.colregs.scoring import EpisodeCompliance, score_episode
-from sb3_colregs.envs.scenarios import ScenarioSpec
-from sb3_colregs.world.trajectory import Trajectory
+from sb3_colregs.colregs.trajectory import Trajectory
+from sb3_colregs.world.spec import ScenarioSpec
 from sb3_colregs.world.world import World, WorldConfig
 
 #: A controller maps the world (read-only by convention) to (rudder command rad, speed command m/s).

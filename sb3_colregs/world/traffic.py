@@ -1,8 +1,10 @@
 """Target-ship behaviours: heading and speed commands for every target, each step.
 
-:class:`Traffic` owns the behaviour of the targets (fleet rows 1..m; row 0 is the own ship) and
-returns ``(heading_cmd, speed_cmd)`` for them; a :class:`~sb3_colregs.world.autopilot.HeadingAutopilot`
-turns the headings into rudder commands. Behaviours (vectorised over the targets of each kind):
+:class:`Traffic` owns the behaviour of the targets it drives (by default fleet rows 1..m; row 0 is
+the own ship; a :class:`~sb3_colregs.world.world.World` with several externally controlled ships
+passes the remaining target rows) and returns ``(heading_cmd, speed_cmd)`` for them; a
+:class:`~sb3_colregs.world.autopilot.HeadingAutopilot` turns the headings into rudder commands.
+Behaviours (vectorised over the targets of each kind):
 
 - ``"constant"``: hold a course over ground and a speed through water.
 - ``"waypoints"``: lookahead line-of-sight guidance (Fossen 2011, ch. 12) along the route from the
@@ -26,6 +28,7 @@ accepted in :class:`BehaviourSpec`), distances m, speeds m/s, times s.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -34,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from sb3_colregs.colregs import ColregsConfig, Encounter, classify
+from sb3_colregs.units import wrap_to_pi
 from sb3_colregs.world.dynamics import VesselBatch
 
 KINDS: tuple[str, ...] = ("constant", "waypoints", "give_way", "erratic")
@@ -61,10 +65,6 @@ _RANGES: dict[str, tuple[float, float, bool]] = {
     "accel": (0.0, math.inf, False),
 }
 _GIVE_WAY_CODES = (int(Encounter.HEAD_ON), int(Encounter.CROSSING_GIVE_WAY), int(Encounter.OVERTAKING_GIVE_WAY))
-
-
-def _wrap(a: np.ndarray) -> np.ndarray:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 @dataclass(frozen=True)
@@ -199,14 +199,21 @@ class _Route:
 class Traffic:
     """Behaviours of m targets; see the module docstring.
 
-    :param specs: one :class:`BehaviourSpec` per target (fleet rows 1..m, in order).
+    :param specs: one :class:`BehaviourSpec` per target, in the order of ``rows``.
     :param rng: the random generator of the erratic behaviour (the only randomness).
     :param colregs_config: classification thresholds for the give-way behaviour; default
         :class:`~sb3_colregs.colregs.ColregsConfig`.
+    :param rows: the fleet rows of the m targets, increasing, all >= 1 (row 0 is the own ship, which
+        the give-way behaviour keeps giving way to); default rows 1..m of a fleet of exactly m + 1
+        vessels. Other rows of the fleet (vessels driven from outside) are only read.
     """
 
     def __init__(
-        self, specs: Sequence[BehaviourSpec], rng: np.random.Generator, colregs_config: ColregsConfig | None = None
+        self,
+        specs: Sequence[BehaviourSpec],
+        rng: np.random.Generator,
+        colregs_config: ColregsConfig | None = None,
+        rows: Sequence[int] | None = None,
     ) -> None:
         specs = tuple(specs)
         if not all(isinstance(s, BehaviourSpec) for s in specs):
@@ -215,6 +222,22 @@ class Traffic:
             raise ValueError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
         self.specs = specs
         self.m = len(specs)
+        self._default_rows = rows is None
+        if rows is None:
+            self.rows = np.arange(1, self.m + 1)
+        else:
+            r = list(rows)
+            integral = all(isinstance(i, (int, np.integer)) and not isinstance(i, bool) for i in r)
+            if not integral or len(r) != self.m or (r and r[0] < 1) or any(b <= a for a, b in itertools.pairwise(r)):
+                raise ValueError(f"rows must be {self.m} increasing integer fleet rows >= 1 (one per spec), "
+                                 f"got {rows!r}")
+            self.rows = np.array(r, dtype=np.intp)
+        # The rows as a slice where contiguous (always for the default): views instead of gathers, and the
+        # same values either way.
+        contiguous = self.m > 0 and int(self.rows[-1]) - int(self.rows[0]) == self.m - 1
+        self._sel: slice | np.ndarray = (
+            slice(int(self.rows[0]), int(self.rows[0]) + self.m) if contiguous else self.rows
+        )
         self.rng = rng
         self.colregs_config = colregs_config or ColregsConfig()
         kinds = np.array([s.kind for s in specs], dtype=object)
@@ -224,15 +247,17 @@ class Traffic:
 
     # ------------------------------------------------------------------ set-up at the first call
     def _start(self, t: float, fleet: VesselBatch) -> None:
-        if fleet.n != self.m + 1:
+        if self._default_rows and fleet.n != self.m + 1:
             raise ValueError(f"fleet must have 1 + {self.m} rows (own ship + targets), got {fleet.n}")
-        rows = np.arange(1, self.m + 1)
-        cog = self._course(fleet)[1:]
+        if self.m and fleet.n <= int(self.rows[-1]):
+            raise ValueError(f"fleet must have more than {int(self.rows[-1])} rows (Traffic rows), got {fleet.n}")
+        rows = self.rows
+        cog = self._course(fleet)[self._sel]
         speed = fleet.speed[rows].copy()
-        params = fleet.params[1:]
+        params = [fleet.params[i] for i in rows]
         self.base_course = np.array([s.get("course", c) for s, c in zip(self.specs, cog)])
         self.base_speed = np.array([s.get("speed", u) for s, u in zip(self.specs, speed)])
-        pos = fleet.position[1:]
+        pos = fleet.position[self._sel]
 
         def route_defaults(i: int) -> tuple[float, float]:
             p = params[i]
@@ -277,7 +302,7 @@ class Traffic:
         """Heading and speed commands for the targets at time ``t``.
 
         :param t: simulation time (s), non-decreasing between calls.
-        :param fleet: the vessels, row 0 the own ship, rows 1..m the targets.
+        :param fleet: the vessels, row 0 the own ship, the targets at :attr:`rows`.
         :return: (heading_cmd (m,), speed_cmd (m,)) in rad and m/s (fresh arrays).
         """
         if not math.isfinite(t):
@@ -300,14 +325,14 @@ class Traffic:
             pos = fleet.position
             if wp is not None:
                 sel, route = wp
-                chi_d[sel] = route.course(pos[1 + sel], self.base_course[sel])
+                chi_d[sel] = route.course(pos[self.rows[sel]], self.base_course[sel])
             if gw.size:
                 chi_d[gw] = self._give_way(fleet, pos, cog)
             if er.size:
                 chi_d[er], speed[er] = self._erratic(t, dt)
         # ψ + wrap(χ_d − χ), wrapped: one wrap suffices since wrapping is modulo 2π
-        heading_cmd = chi_d - cog[1:]
-        heading_cmd += fleet.heading[1:]
+        heading_cmd = chi_d - cog[self._sel]
+        heading_cmd += fleet.heading[self._sel]
         heading_cmd += math.pi
         heading_cmd %= 2.0 * math.pi
         heading_cmd -= math.pi
@@ -320,20 +345,21 @@ class Traffic:
         if rt is not None:
             sel, route = rt
             local = np.searchsorted(gw, sel)
-            base[local] = route.course(pos[1 + sel], base[local])
+            base[local] = route.course(pos[self.rows[sel]], base[local])
         cfg = self.colregs_config
-        rel = pos[0] - pos[1 + gw]  # OS relative to each target
+        gw_rows = self.rows[gw]
+        rel = pos[0] - pos[gw_rows]  # OS relative to each target
         rng_ = np.hypot(rel[:, 0], rel[:, 1])
         vn, ve = fleet.vel_north, fleet.vel_east
-        closing = rel[:, 0] * (vn[0] - vn[1 + gw]) + rel[:, 1] * (ve[0] - ve[1 + gw]) < 0.0  # TCPA > 0
+        closing = rel[:, 0] * (vn[0] - vn[gw_rows]) + rel[:, 1] * (ve[0] - ve[gw_rows]) < 0.0  # TCPA > 0
         # past and clear: opening and beyond clear_range
         self.avoiding &= closing | (rng_ <= self._clear)
         for j in np.flatnonzero(~self.avoiding & (rng_ < cfg.r_colregs)):
-            row = 1 + gw[j]
+            row = int(gw_rows[j])
             code = int(classify(pos[row], cog[row], fleet.sog[row], pos[:1], cog[:1], fleet.sog[:1], cfg)[0])
             if code in _GIVE_WAY_CODES:
                 self.avoiding[j] = True
-                self.avoid_course[j] = float(_wrap(base[j] + self._turn[j]))
+                self.avoid_course[j] = float(wrap_to_pi(base[j] + self._turn[j]))
         return np.where(self.avoiding, self.avoid_course, base)
 
     def _erratic(self, t: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
@@ -343,7 +369,7 @@ class Traffic:
             i = np.flatnonzero(change)
             k = i.size
             goal = self.erratic_goal
-            goal[0, i] = _wrap(goal[0, i] + self._dchi[i] * self.rng.uniform(-1.0, 1.0, k))
+            goal[0, i] = wrap_to_pi(goal[0, i] + self._dchi[i] * self.rng.uniform(-1.0, 1.0, k))
             base_u = self.base_speed[er][i]
             goal[1, i] = np.clip(base_u + self._du[i] * self.rng.uniform(-1.0, 1.0, k), *self._u_lim[i].T)
             self.next_change[i] = t + self.rng.exponential(self._interval[i])
@@ -351,7 +377,7 @@ class Traffic:
         if dt > 0.0:
             step = self._rate_accel * dt
             delta = self.erratic_goal - cmd
-            delta[0] = _wrap(delta[0])
+            delta[0] = wrap_to_pi(delta[0])
             cmd += np.minimum(np.maximum(delta, -step), step)
-            cmd[0] = _wrap(cmd[0])
+            cmd[0] = wrap_to_pi(cmd[0])
         return cmd[0].copy(), cmd[1].copy()

@@ -1,10 +1,10 @@
 """Vessel classes: Nomoto manoeuvring parameters, actuator limits and energy coefficients.
 
-Model (``reference/vessels.md``): second-order Nomoto yaw dynamics
+Model (``docs/reference/vessels.md``): second-order Nomoto yaw dynamics
 ``T1 T2 r'' + (T1 + T2) r' + r = K (δ + T3 δ')`` (first order when ``T2 = T3 = 0``), rudder servo
 ``δ' = sat((sat(δ_c, ±δ_max) − δ)/T_δ, ±δ'_max)``, turn-rate cap ``r_max`` and first-order surge
 ``U' = sat((U_c − U)/T_U, −decel_max, accel_max)``. With ``speed_scaling`` the Nomoto constants follow
-``K = K' U / L`` and ``T_i = T_i' L / U`` (Nomoto's non-dimensional form, vessels.md), i.e. the
+``K = K' U / L`` and ``T_i = T_i' L / U`` (Nomoto's non-dimensional form, docs/reference/vessels.md), i.e. the
 constants given are those at ``U_ref``; the turn-rate cap then scales with U as well (a constant
 minimum turning radius U_ref / r_max, as for a displacement ship). The dynamics are integrated by
 :class:`sb3_colregs.world.dynamics.VesselBatch`; the energy model is :mod:`sb3_colregs.world.energy`.
@@ -114,7 +114,7 @@ class VesselParams:
 
     @property
     def T_equivalent(self) -> float:
-        """First-order equivalent time constant T = T1 + T2 − T3 (s) at ``U_ref`` (vessels.md)."""
+        """First-order equivalent time constant T = T1 + T2 − T3 (s) at ``U_ref`` (docs/reference/vessels.md)."""
         return self.T1 + self.T2 - self.T3
 
     def nomoto(self, speed: float) -> tuple[float, float, float, float]:
@@ -137,7 +137,7 @@ class VesselParams:
 
 
 # --- Viknes 830 ("Telemetron") own-ship USV --------------------------------------------------------------
-# Source: NTNU colav-simulator TelemetronParams (Loe 2008; vessels.md): L 8.45 m, B 2.71 m,
+# Source: NTNU colav-simulator TelemetronParams (Loe 2008; docs/reference/vessels.md): L 8.45 m, B 2.71 m,
 # m = 3980 kg, rigid-body yaw inertia I_z = 19703 kg·m², yaw damping N(r) = 1281 r + 3224 r³ N·m,
 # lateral force limit ±645 N at the rudder lever l_r = 4 m, surge thrust −6550…13100 N, surge damping
 # X(u) = 50 u + 135 u² N, r_max = 15°/s. That 3-DOF model has diagonal mass and damping matrices, so its
@@ -149,8 +149,8 @@ class VesselParams:
 # steady turning radius U / r_max is 19 m (2.3 L) at 5 m/s and 38 m at 10 m/s. The speed-independent
 # constants follow the NTNU kinematic models (no speed scaling for a planing hull).
 # δ'_max = 20°/s (hydraulic outboard steering, hard over to hard over in 3 s) is our assumption; the
-# Telemetron model has no rudder. T_U = 5 s is the NTNU kinematic default (vessels.md); accel/decel limits
-# are the thrust limits over the mass (13100/3980, 6550/3980). Energy: c₁ = 50, c₂ = 135 from the
+# Telemetron model has no rudder. T_U = 5 s is the NTNU kinematic default (docs/reference/vessels.md);
+# accel/decel limits are the thrust limits over the mass (13100/3980, 6550/3980). Energy: c₁ = 50, c₂ = 135 from the
 # Telemetron surge damping; η_D = 0.5 (typical of planing craft; assumption) ⇒ 280 kW at 10 m/s.
 # Rudder: area L·T/60 with draft T = 0.5 m, Λ = 1.5 (assumptions).
 _VIKNES_DELTA_MAX = math.radians(30.0)
@@ -184,13 +184,13 @@ VIKNES_830 = VesselParams(
 )
 
 # --- Mariner-class cargo ship ------------------------------------------------------------------------------
-# Source: Fossen MSS toolbox mariner.m / exNomoto.m (Chislett & Strøm-Tejsen 1965; vessels.md):
+# Source: Fossen MSS toolbox mariner.m / exNomoto.m (Chislett & Strøm-Tejsen 1965; docs/reference/vessels.md):
 # L = 160.93 m, U0 = 15 kn, K = 0.185 s⁻¹, T1 = 118 s, T2 = 7.8 s, T3 = 18.5 s (K' 3.86, T1' 5.66,
 # T2' 0.37, T3' 0.89 ⇒ speed scaling), δ_max = 40°, δ'_max = 5°/s; mariner.m's servo is
 # δ' = sat(δ_c − δ, δ'_max), i.e. T_δ = 1 s. Non-dimensional mass m' = 798e-5 and surge added mass
 # X_u̇' = −42e-5 (mariner.m, scaled by ½ρL³). B = 23.17 m, draft 8.23 m (Mariner principal dimensions).
 # r_max: K δ must not be extrapolated: the full nonlinear model turns at only ~0.62°/s at 35° rudder
-# (vessels.md), so the linear model is capped there (K δ reaches the cap at 3.4° rudder). Without the
+# (docs/reference/vessels.md), so the linear model is capped there (K δ reaches the cap at 3.4° rudder). Without the
 # speed loss of a real hard turn the steady radius is U0 / r_max = 713 m (the nonlinear model: ~556 m
 # after losing ~20 % speed).
 # Speeds: U_max = 20 kn (the Mariner class's design service speed). Surge: linearised resistance,

@@ -12,7 +12,7 @@ import numpy as np
 class Trajectory:
     """Time histories of every vessel of one episode. Vessel 0 is the own ship (OS).
 
-    All arrays are float64, NED metres / radians / seconds (``DESIGN.md``).
+    All arrays are float64, NED metres / radians / seconds (``docs/design.md``).
 
     :param time: (T,) sample times in s, strictly increasing.
     :param position: (T, N, 2) ground positions (north, east) in m.

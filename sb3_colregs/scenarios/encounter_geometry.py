@@ -1,7 +1,7 @@
 """Collision-course geometry: place a target so that a straight-line encounter has a chosen CPA.
 
 With both ships on straight tracks at constant speed, the target's position relative to the own ship
-(OS) is p(t) = p0 + v t, v = v_TS − v_OS. The closest point of approach (``reference/colregs.md``:
+(OS) is p(t) = p0 + v t, v = v_TS − v_OS. The closest point of approach (``docs/reference/colregs.md``:
 TCPA = −(p0·v)/|v|², DCPA = |p0 × v|/|v|) is at t_cpa with range d_cpa exactly when
 
     p(t_cpa) = d_cpa · n,   n ⊥ v, |n| = 1   ⇒   p0 = d_cpa · n − v · t_cpa.

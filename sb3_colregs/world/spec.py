@@ -1,6 +1,6 @@
 """Scenario specifications: typed, validated dataclasses plus a YAML/JSON file format.
 
-Inside the program everything is SI (``DESIGN.md``): NED metres, radians wrapped to [-π, π), m/s, s.
+Inside the program everything is SI (``docs/design.md``): NED metres, radians wrapped to [-π, π), m/s, s.
 The file format keeps metres and seconds but writes angles in degrees and speeds with an explicit
 unit key, because that is what people type by hand.
 
@@ -57,7 +57,9 @@ import shapely
 from shapely.geometry import Polygon
 
 from sb3_colregs.units import KNOT, wrap_to_pi
+from sb3_colregs.world.current import Vortex
 from sb3_colregs.world.traffic import KINDS, BehaviourSpec
+from sb3_colregs.world.vessel import VESSEL_CLASSES
 
 #: Target behaviours understood by :class:`sb3_colregs.world.traffic.Traffic`.
 BEHAVIOURS: tuple[str, ...] = KINDS
@@ -70,8 +72,6 @@ Point = tuple[float, float]
 
 def known_vessel_classes() -> tuple[str, ...]:
     """Names accepted as ``vessel_class`` (the keys of ``sb3_colregs.world.vessel.VESSEL_CLASSES``)."""
-    from sb3_colregs.world.vessel import VESSEL_CLASSES
-
     return tuple(VESSEL_CLASSES)
 
 
@@ -239,39 +239,17 @@ class IslandSpec:
 
 
 @dataclass
-class VortexSpec:
-    """A Lamb–Oseen vortex of the current field (see ``sb3_colregs.world.current``).
-
-    :param north: centre north in m.
-    :param east: centre east in m.
-    :param circulation: Γ in m²/s (sign convention of ``CurrentField``).
-    :param core_radius: r_c in m (> 0).
-    """
-
-    north: float
-    east: float
-    circulation: float
-    core_radius: float
-
-    def __post_init__(self) -> None:
-        self.north = _finite("north", self.north)
-        self.east = _finite("east", self.east)
-        self.circulation = _finite("circulation", self.circulation)
-        self.core_radius = _positive("core_radius", self.core_radius)
-
-
-@dataclass
 class CurrentSpec:
     """Ocean current: uniform (north, east) m/s plus vortices."""
 
     uniform: Point = (0.0, 0.0)
-    vortices: list[VortexSpec] = field(default_factory=list)
+    vortices: list[Vortex] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         self.uniform = _point("uniform", self.uniform)
         for i, v in enumerate(self.vortices):
-            if not isinstance(v, VortexSpec):
-                raise ValueError(f"vortices[{i}]: must be a VortexSpec, got {type(v).__name__}")
+            if not isinstance(v, Vortex):
+                raise ValueError(f"vortices[{i}]: must be a Vortex, got {type(v).__name__}")
 
 
 @dataclass
@@ -498,7 +476,7 @@ def _parse_scenario(data: Any) -> ScenarioSpec:
     for i, v in enumerate(_list("current.vortices", cur.get("vortices", []))):
         p = f"current.vortices[{i}]"
         v = _mapping(p, v, {"north", "east", "circulation", "core_radius"}, set())
-        vortices.append(_sub(p, VortexSpec, **{k: v[k] for k in ("north", "east", "circulation", "core_radius")}))
+        vortices.append(_sub(p, Vortex, **{k: v[k] for k in ("north", "east", "circulation", "core_radius")}))
     current = CurrentSpec(uniform=uniform, vortices=vortices)
 
     islands = []

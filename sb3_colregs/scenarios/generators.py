@@ -1,7 +1,7 @@
 """Seeded scenario generators: curriculum stages, the 5-ship crossing, the Imazu problems, random encounters.
 
 Every generator takes an explicit ``numpy.random.Generator`` (same seed ⇒ same scenario, bit for bit)
-and returns a :class:`~sb3_colregs.envs.scenarios.ScenarioSpec` that is valid by construction (it
+and returns a :class:`~sb3_colregs.world.spec.ScenarioSpec` that is valid by construction (it
 passes the spec validation, start and goal are in open water, and the stated geometric promises
 hold; ``tests/test_generators.py`` checks them over many seeds). Use :func:`generate` with a name of
 :data:`GENERATORS`:
@@ -28,17 +28,14 @@ hold; ``tests/test_generators.py`` checks them over many seeds). Use :func:`gene
   the own ship's straight route (random relative course, speed, CPA time and DCPA).
 
 The chart is in the default 10 km × 10 km area unless ``area`` is given. Own speed defaults to 5 m/s
-(≈ 9.7 kn), half the Viknes 830's U_max (``reference/vessels.md``).
+(≈ 9.7 kn), half the Viknes 830's U_max (``docs/reference/vessels.md``).
 """
 
 from __future__ import annotations
 
 import inspect
-import json
 import math
 from collections.abc import Callable, Sequence
-from functools import lru_cache
-from importlib import resources
 from typing import Any
 
 import numpy as np
@@ -46,17 +43,21 @@ import shapely
 from scipy import ndimage
 from shapely.geometry import LineString, Polygon
 
-from sb3_colregs.envs.scenarios import (
-    DEFAULT_AREA,
-    IslandSpec,
-    OwnShipSpec,
-    ScenarioSpec,
-    TargetSpec,
+from sb3_colregs.scenarios._common import (
+    Area,
+    bearing,
+    check_area,
+    check_positive,
+    check_range,
+    own_ship,
+    target,
 )
-from sb3_colregs.units import NM, wrap_to_pi
-from sb3_colregs.world.encounter_geometry import place_on_collision_course
+from sb3_colregs.scenarios.encounter_geometry import place_on_collision_course
+from sb3_colregs.scenarios.imazu import imazu
+from sb3_colregs.scenarios.islands import random_islands
+from sb3_colregs.units import wrap_to_pi
+from sb3_colregs.world.spec import DEFAULT_AREA, IslandSpec, ScenarioSpec, TargetSpec
 
-Area = tuple[float, float, float, float]
 #: Grid cell (m) of the path-existence check.
 CONNECTIVITY_CELL: float = 50.0
 _MAX_TRIES = 200
@@ -72,28 +73,6 @@ class GenerationError(RuntimeError):
 
 
 # ----------------------------------------------------------------------------- helpers
-def _check_positive(name: str, value: float) -> float:
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-        raise ValueError(f"{name}: must be a finite number > 0, got {value!r}")
-    return float(value)
-
-
-def _check_range(name: str, value: Sequence[float], lo: float = 0.0) -> tuple[float, float]:
-    if len(value) != 2 or not all(math.isfinite(v) for v in value) or not (lo <= value[0] <= value[1]):
-        raise ValueError(f"{name}: must be (min, max) with {lo:g} <= min <= max, got {value!r}")
-    return float(value[0]), float(value[1])
-
-
-def _area(area: Sequence[float]) -> Area:
-    if len(area) != 4 or not (area[0] < area[1] and area[2] < area[3]):
-        raise ValueError(f"area: must be (north_min, north_max, east_min, east_max) increasing, got {area!r}")
-    return tuple(float(a) for a in area)  # type: ignore[return-value]
-
-
-def _bearing(a: np.ndarray, b: np.ndarray) -> float:
-    return float(math.atan2(b[1] - a[1], b[0] - a[0]))
-
-
 def _inside(points: np.ndarray, area: Area, margin: float) -> np.ndarray:
     p = np.atleast_2d(points)
     return (
@@ -210,27 +189,6 @@ def _islands_to_specs(polys: Sequence[Polygon]) -> list[IslandSpec]:
     return [IslandSpec(vertices=[(float(n), float(e)) for n, e in np.asarray(p.exterior.coords)[:-1]]) for p in polys]
 
 
-def _own(start: np.ndarray, goal: np.ndarray, speed: float, vessel_class: str) -> OwnShipSpec:
-    return OwnShipSpec(
-        start=(float(start[0]), float(start[1])),
-        heading=_bearing(start, goal),
-        speed=speed,
-        goal=(float(goal[0]), float(goal[1])),
-        vessel_class=vessel_class,
-    )
-
-
-def _target(name: str, pos: np.ndarray, course: float, speed: float, vessel_class: str) -> TargetSpec:
-    return TargetSpec(
-        name=name,
-        vessel_class=vessel_class,
-        north=float(pos[0]),
-        east=float(pos[1]),
-        course=float(course),
-        speed=float(speed),
-    )
-
-
 # ----------------------------------------------------------------------------- stage 1 / 2
 def _islands_and_route(
     rng: np.random.Generator,
@@ -241,8 +199,6 @@ def _islands_and_route(
     clearance: float,
     n_on_route: int,
 ) -> tuple[np.ndarray, np.ndarray, list[Polygon]]:
-    from sb3_colregs.world.islands import random_islands
-
     for _ in range(_MAX_TRIES):
         start, goal = _random_route(rng, area, route_length, margin=300.0)
         k = int(rng.integers(4, 9)) if n_islands is None else n_islands
@@ -306,10 +262,10 @@ def static(
         that), so that the direct course is blocked.
     :return: the scenario; ``time_limit`` = 2 × straight-line time + 300 s.
     """
-    area = _area(area)
-    own_speed = _check_positive("own_speed", own_speed)
-    radius_range = _check_range("radius_range", radius_range, lo=1.0)
-    route_length = _check_range("route_length", route_length, lo=1.0)
+    area = check_area(area)
+    own_speed = check_positive("own_speed", own_speed)
+    radius_range = check_range("radius_range", radius_range, lo=1.0)
+    route_length = check_range("route_length", route_length, lo=1.0)
     if n_islands is not None and (not isinstance(n_islands, (int, np.integer)) or n_islands < 0):
         raise ValueError(f"n_islands: must be an int >= 0 or None, got {n_islands!r}")
     if not isinstance(n_on_route, (int, np.integer)) or n_on_route < 0:
@@ -318,7 +274,7 @@ def static(
     dist = float(np.linalg.norm(goal - start))
     return ScenarioSpec(
         name="static",
-        own_ship=_own(start, goal, own_speed, vessel_class),
+        own_ship=own_ship(start, goal, own_speed, vessel_class),
         area=area,
         islands=_islands_to_specs(polys),
         time_limit=2.0 * dist / own_speed + 300.0,
@@ -357,7 +313,7 @@ def dynamic(
     """
     if n_targets is not None and (not isinstance(n_targets, (int, np.integer)) or n_targets < 0):
         raise ValueError(f"n_targets: must be an int >= 0 or None, got {n_targets!r}")
-    target_speed = _check_range("target_speed", target_speed)
+    target_speed = check_range("target_speed", target_speed)
     spec = static(rng, area, n_islands, radius_range, route_length, own_speed, clearance, vessel_class, n_on_route)
     area = spec.area
     n = int(rng.integers(2, 6)) if n_targets is None else int(n_targets)
@@ -379,7 +335,7 @@ def dynamic(
             track = LineString([pos, end]).intersection(box)
             if land is not None and (track.is_empty or track.distance(land) < clearance):
                 continue
-            targets.append(_target(f"ts{k + 1}", pos, course, speed, target_class))
+            targets.append(target(f"ts{k + 1}", pos, course, speed, target_class))
             break
         else:
             raise GenerationError(f"could not place target {k + 1} of {n} clear of land and other vessels")
@@ -416,8 +372,8 @@ def crossing(
     :param fourth: ``"overtaking"`` (own ship overtakes) or ``"overtaken"`` (own ship is overtaken).
     :return: the scenario; ``time_limit`` = 2 × route time.
     """
-    own_speed = _check_positive("own_speed", own_speed)
-    route_length = _check_positive("route_length", route_length)
+    own_speed = check_positive("own_speed", own_speed)
+    route_length = check_positive("route_length", route_length)
     if route_length > 9000.0:
         raise ValueError(f"route_length: must be <= 9000 m to fit the 10 km area, got {route_length:g}")
     if fourth not in ("overtaking", "overtaken"):
@@ -453,95 +409,17 @@ def crossing(
             pos = place_on_collision_course(start, 0.0, own_speed, course, speed, t_cpa, d_cpa, side)
             if _too_close(targets, pos, course, speed, horizon, CROSSING_TARGET_SEPARATION):
                 break
-            targets.append(_target(name, pos, float(wrap_to_pi(course)), speed, target_class))
+            targets.append(target(name, pos, float(wrap_to_pi(course)), speed, target_class))
         if len(targets) == len(plan):
             break
     else:
         raise GenerationError("could not draw a crossing whose targets keep clear of each other")
     return ScenarioSpec(
         name="crossing",
-        own_ship=_own(start, goal, own_speed, vessel_class),
+        own_ship=own_ship(start, goal, own_speed, vessel_class),
         area=area,
         targets=targets,
         time_limit=horizon,
-    )
-
-
-# ----------------------------------------------------------------------------- Imazu
-@lru_cache(maxsize=1)
-def _imazu_table() -> dict[str, Any]:
-    return json.loads(resources.files("sb3_colregs.data").joinpath("imazu.json").read_text())
-
-
-#: Cases whose Table-4 transcription duplicates another case (``imazu.json`` known_issues).
-IMAZU_UNCERTAIN: tuple[int, ...] = (8, 12, 22)
-
-
-def imazu(
-    rng: np.random.Generator,
-    case: int | None = None,
-    variant: str = "table",
-    own_speed: float = 5.0,
-    radius: float = 4000.0,
-    target_class: str = "viknes830",
-    vessel_class: str = "viknes830",
-) -> ScenarioSpec:
-    """One of the 22 Imazu problems, scaled to the Viknes 830 and the 10 km area.
-
-    Scaling: the published geometry has the own ship 6 nm south of the collision point at 12 kn (30 min
-    to collision); only relative geometry and speed ratios matter, so positions are scaled by
-    ``radius / 6 nm`` about the area centre (5000, 5000) and every speed by ``own_speed / 12 kn``. With
-    the defaults (4 km, 5 m/s) the own ship starts at (1000, 5000) heading 000° with goal (9000, 5000);
-    every target is on a collision course reaching the centre at t = radius / own_speed = 800 s (the
-    0.7-ratio ships start at 4.2 nm × scale); initial ranges are up to 8 km, so the encounters begin
-    outside the small-craft r_colregs (2.5 km).
-
-    Cases 8, 12 and 22 (:data:`IMAZU_UNCERTAIN`): as transcribed, Table 4 repeats cases 5, 6 and 15.
-    ``variant="table"`` (default) keeps the transcription as published (reproducible against the cited
-    source); ``variant="alternate"`` uses the file's first ``alternates_not_authoritative`` entry for
-    those cases (8: head-on + port crosser, NTNU; 12: three ships 180/315/350, TUD_RL; 22: 0s/270/330,
-    KangHyoeun) so that all 22 are distinct. Other cases are the same in both variants.
-
-    :param rng: draws the case when ``case`` is None (otherwise unused).
-    :param case: 1–22, or None for a uniformly random case.
-    :param variant: ``"table"`` or ``"alternate"``.
-    :param own_speed: own speed in m/s.
-    :param radius: own-ship distance to the collision point in m (≤ 4500 to fit the area).
-    :return: the scenario named ``imazu-<case>``; ``time_limit`` = 3 × radius / own_speed.
-    """
-    if case is None:
-        case = int(rng.integers(1, 23))
-    if isinstance(case, bool) or not isinstance(case, (int, np.integer)) or not 1 <= case <= 22:
-        raise ValueError(f"case: must be an int in 1..22 or None, got {case!r}")
-    if variant not in ("table", "alternate"):
-        raise ValueError(f"variant: must be 'table' or 'alternate', got {variant!r}")
-    own_speed = _check_positive("own_speed", own_speed)
-    radius = _check_positive("radius", radius)
-    if radius > 4500.0:
-        raise ValueError(f"radius: must be <= 4500 m to fit the 10 km area, got {radius:g}")
-    table = _imazu_table()
-    entry = next(c for c in table["cases"] if c["case"] == case)
-    rows = entry["targets"]
-    if variant == "alternate" and entry.get("alternates_not_authoritative"):
-        rows = entry["alternates_not_authoritative"][0]["targets"]
-    conv = table["conventions"]
-    os_kn = float(conv["own_ship"]["speed_kn"])
-    scale = radius / (abs(float(conv["own_ship"]["north_nm"])) * NM)  # metres per published metre
-    centre = np.array([5000.0, 5000.0])
-    start = centre + scale * NM * np.array([conv["own_ship"]["north_nm"], conv["own_ship"]["east_nm"]])
-    goal = centre + scale * NM * np.array([conv["own_ship_goal"]["north_nm"], conv["own_ship_goal"]["east_nm"]])
-    targets = []
-    for k, row in enumerate(rows):
-        pos = centre + scale * NM * np.array([row["north_nm"], row["east_nm"]], dtype=float)
-        speed = own_speed * float(row["speed_kn"]) / os_kn
-        course = float(wrap_to_pi(math.radians(row["course_deg"])))
-        targets.append(_target(f"ts{k + 1}", pos, course, speed, target_class))
-    return ScenarioSpec(
-        name=f"imazu-{case}",
-        own_ship=_own(start, goal, own_speed, vessel_class),
-        area=DEFAULT_AREA,
-        targets=targets,
-        time_limit=3.0 * radius / own_speed,
     )
 
 
@@ -564,7 +442,7 @@ def random_encounter(
 
     Per target: relative course U(−π, π), speed U(target_speed), CPA time uniform over the first 80 %
     of the own ship's route time (from 150 s), DCPA U(0, d_cpa_max) on a random side; positions are
-    back-propagated with :func:`~sb3_colregs.world.encounter_geometry.place_on_collision_course` and
+    back-propagated with :func:`~sb3_colregs.scenarios.encounter_geometry.place_on_collision_course` and
     redrawn until the target starts inside the area (100 m margin) at least ``min_start_range`` from
     the own ship, its relative speed is at least 0.5 m/s, and its straight track stays at least
     ``min_separation`` from every other target's over the time limit (targets do not collide with
@@ -577,16 +455,16 @@ def random_encounter(
     :param min_separation: minimum distance between target tracks in m.
     :return: the scenario; ``time_limit`` = 2 × route time.
     """
-    area = _area(area)
-    own_speed = _check_positive("own_speed", own_speed)
-    target_speed = _check_range("target_speed", target_speed)
+    area = check_area(area)
+    own_speed = check_positive("own_speed", own_speed)
+    target_speed = check_range("target_speed", target_speed)
     if not isinstance(max_targets, (int, np.integer)) or max_targets < 1:
         raise ValueError(f"max_targets: must be an int >= 1, got {max_targets!r}")
     if n_targets is not None and (not isinstance(n_targets, (int, np.integer)) or n_targets < 1):
         raise ValueError(f"n_targets: must be an int >= 1 or None, got {n_targets!r}")
     n = int(rng.integers(1, max_targets + 1)) if n_targets is None else int(n_targets)
-    start, goal = _random_route(rng, area, _check_range("route_length", route_length, lo=1.0), margin=300.0)
-    heading = _bearing(start, goal)
+    start, goal = _random_route(rng, area, check_range("route_length", route_length, lo=1.0), margin=300.0)
+    heading = bearing(start, goal)
     route_time = float(np.linalg.norm(goal - start)) / own_speed
     h = np.array([math.cos(heading), math.sin(heading)])
     targets: list[TargetSpec] = []
@@ -607,13 +485,13 @@ def random_encounter(
                 or _too_close(targets, pos, course, speed, 2.0 * route_time, min_separation)
             ):
                 continue
-            targets.append(_target(f"ts{k + 1}", pos, course, speed, target_class))
+            targets.append(target(f"ts{k + 1}", pos, course, speed, target_class))
             break
         else:
             raise GenerationError(f"could not place target {k + 1} of {n}; relax min_start_range/min_separation")
     return ScenarioSpec(
         name="random",
-        own_ship=_own(start, goal, own_speed, vessel_class),
+        own_ship=own_ship(start, goal, own_speed, vessel_class),
         area=area,
         targets=targets,
         time_limit=2.0 * route_time,
@@ -654,12 +532,10 @@ def generate(name: str, rng: np.random.Generator, **kwargs: Any) -> ScenarioSpec
 
 __all__ = [
     "GENERATORS",
-    "IMAZU_UNCERTAIN",
     "GenerationError",
     "crossing",
     "dynamic",
     "generate",
-    "imazu",
     "random_encounter",
     "static",
     "water_connected",

@@ -2,7 +2,7 @@
 
 :class:`HeadingController` turns a heading command into a rudder command that respects the vessel's
 turn-rate cap and rudder limit. It is a cascade designed on the first-order Nomoto model
-``T r' + r = K δ`` (``reference/vessels.md``; a second-order model is represented by its first-order
+``T r' + r = K δ`` (``docs/reference/vessels.md``; a second-order model is represented by its first-order
 equivalent ``T = T1 + T2 − T3``):
 
 - outer loop: desired turn rate ``r_d = sat(wrap(ψ_d − ψ) / τ_ψ, ±r_cap)``, so the heading converges

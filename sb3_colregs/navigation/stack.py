@@ -1,0 +1,194 @@
+"""One navigation stack per controlled ship: sensors → tracker (EKF) → global–local coordinator → guidance.
+
+:class:`NavigationStack` is everything between the world and a ship's local controller (TE-SAC, ORCA, DWA, a
+person): at :meth:`~NavigationStack.reset` it plans the global route with the enhanced D* Lite
+(:class:`~sb3_colregs.planning.coordinator.Coordinator`), and each :meth:`~NavigationStack.update`
+
+1. takes a radar sweep when one is due (:class:`~sb3_colregs.navigation.sensors.Radar`) and queues it for the
+   EKF (:class:`~sb3_colregs.navigation.tracking.TargetTracking`);
+2. asks the :class:`~sb3_colregs.navigation.risk.RiskMonitor` whether a sustained small DCPA calls for a replan,
+   and if so fuses the queued fixes and puts the EKF-predicted tracks of the dangerous vessels into the
+   planner's costs (paper Sec. 3.5);
+3. returns the coordinator's :class:`~sb3_colregs.planning.coordinator.Guidance` for the ship's pose (route
+   waypoints, cross-track and heading errors, progress; the coordinator replans itself on a sustained
+   cross-track error).
+
+The stack reads the world through ``World.relative(ship)`` and the fleet arrays only; it never writes to the
+world. Its randomness (radar noise) comes from the generator passed to :meth:`~NavigationStack.reset`, drawn in
+a fixed order, so a seeded episode repeats bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from sb3_colregs.navigation.risk import RiskMonitor
+from sb3_colregs.navigation.sensors import Radar
+from sb3_colregs.navigation.tracking import TargetTracking
+from sb3_colregs.planning.coordinator import Coordinator, CoordinatorConfig, Guidance
+
+__all__ = ["NavigationConfig", "NavigationStack"]
+
+
+@dataclass(frozen=True)
+class NavigationConfig:
+    """Options of a :class:`NavigationStack` (SI units).
+
+    :param dt: decision period, s (the risk clock advances by it per update).
+    :param radar_period: s between radar sweeps.
+    :param radar_std: σ of the radar position fixes, m (NTNU colav-simulator radar: 8 m,
+        ``docs/reference/vessels.md``).
+    :param radar_range: range of the fixes fed to the tracker, m. Only vessels that can trigger a risk replan
+        need tracks, so the env uses min(sensor range, 1.2 × the COLREGs range).
+    :param risk_replan_time: s that some vessel's DCPA must stay below ``risk_dcpa`` (closing, inside
+        ``r_colregs``) before a replan around the predicted tracks.
+    :param risk_dcpa: the safe DCPA of that test, m.
+    :param r_colregs: COLREGs range of that test, m.
+    :param prediction_horizon: s of EKF prediction turned into planner costs.
+    :param current_aware_planning: plan in travel time through the current (when the scenario has one).
+    :param coordinator: settings of the global–local coordinator.
+    """
+
+    dt: float = 1.0
+    radar_period: float = 2.0
+    radar_std: float = 8.0
+    radar_range: float = 3000.0
+    risk_replan_time: float = 30.0
+    risk_dcpa: float = 500.0
+    r_colregs: float = 2500.0
+    prediction_horizon: float = 120.0
+    current_aware_planning: bool = True
+    coordinator: CoordinatorConfig = field(default_factory=lambda: CoordinatorConfig(n_lookahead=3,
+                                                                                     planner="two_level"))
+
+    def __post_init__(self) -> None:
+        for name in ("dt", "radar_period", "radar_std", "radar_range", "risk_replan_time", "risk_dcpa", "r_colregs",
+                     "prediction_horizon"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise ValueError(f"NavigationConfig.{name} must be a finite number > 0, got {value!r}")
+        if not isinstance(self.coordinator, CoordinatorConfig):
+            raise ValueError("NavigationConfig.coordinator must be a CoordinatorConfig")
+
+    @property
+    def obstacle_step(self) -> float:
+        """s between the predicted positions put into the planner costs (five radar periods)."""
+        return self.radar_period * 5
+
+
+class NavigationStack:
+    """Sensors, tracker, risk monitor and coordinator of one ship; see the module docstring.
+
+    :param config: the options (defaults if None).
+    """
+
+    def __init__(self, config: NavigationConfig | None = None) -> None:
+        self.config = config if config is not None else NavigationConfig()
+        if not isinstance(self.config, NavigationConfig):
+            raise ValueError(f"config must be a NavigationConfig, got {type(self.config).__name__}")
+        cfg = self.config
+        self.radar = Radar(cfg.radar_period, cfg.radar_std, cfg.radar_range)
+        self.tracking = TargetTracking(cfg.radar_period, cfg.radar_std)
+        self.risk = RiskMonitor(cfg.risk_replan_time, cfg.risk_dcpa, cfg.r_colregs, cfg.dt)
+        self.coordinator: Coordinator | None = None
+        self.guidance: Guidance | None = None
+        self.ship = 0
+        self._rng: np.random.Generator | None = None
+
+    def reset(
+        self,
+        world: Any,
+        rng: np.random.Generator,
+        *,
+        ship: int = 0,
+        goal: np.ndarray | None = None,
+        cruise_speed: float,
+    ) -> Guidance:
+        """Plan the route of ``ship`` and start an episode.
+
+        :param world: the :class:`~sb3_colregs.world.world.World`.
+        :param rng: generator of the sensor noise (the env's ``np_random``).
+        :param ship: fleet row of the ship this stack navigates (must be one of ``world.controlled``).
+        :param goal: (2,) goal, m; default ``world.goal`` (the own ship's).
+        :param cruise_speed: planned speed through water, m/s (travel-time costs through a current).
+        :return: the first guidance.
+        :raises ~sb3_colregs.planning.coordinator.UnreachableGoalError: no route from the ship to its goal.
+        :raises ValueError: ``ship`` is not a controlled row of the world.
+        """
+        controlled = getattr(world, "controlled", (0,))
+        if ship not in controlled:
+            raise ValueError(f"ship: must be a controlled fleet row of the world {tuple(controlled)}, got {ship!r}")
+        cfg = self.config
+        self.ship, self._rng = int(ship), rng
+        current = world.current if (cfg.current_aware_planning and not world.current.is_zero) else None
+        self.coordinator = Coordinator(world.chart, cfg.coordinator, current=current,
+                                       ship_speed=cruise_speed if current is not None else None)
+        self.coordinator.plan(world.fleet.position[self.ship], world.goal if goal is None else np.asarray(goal))
+        self.radar.reset()
+        self.tracking.reset()
+        self.risk.reset(world.n - 1)
+        self._sense(world)
+        return self._guide(world)
+
+    def update(self, world: Any) -> Guidance:
+        """One decision step after ``world.step``: sense, maybe replan around predicted targets, guide.
+
+        :param world: the world this stack was reset on.
+        :return: the guidance for the ship's present pose.
+        """
+        if self.coordinator is None:
+            raise RuntimeError("NavigationStack: call reset() first")
+        rel = self._sense(world)
+        if world.n > 1:
+            self._risk_feedback(rel)
+        return self._guide(world)
+
+    @property
+    def route(self) -> np.ndarray:
+        """(k, 2) the current global route."""
+        return self._require().route
+
+    @property
+    def n_replans(self) -> int:
+        """Replans after the initial plan."""
+        return sum(reason != "initial" for _, reason in self._require().replan_log)
+
+    # ------------------------------------------------------------------ internals
+    def _require(self) -> Coordinator:
+        if self.coordinator is None:
+            raise RuntimeError("NavigationStack: call reset() first")
+        return self.coordinator
+
+    def _relative(self, world: Any) -> Any:
+        return world.relative(self.ship)
+
+    def _sense(self, world: Any) -> Any:
+        rel = self._relative(world)
+        fix = self.radar.sweep(world.time, rel.ranges, rel.position, rel.velocity, self._rng)
+        if fix is not None:
+            self.tracking.add(fix)
+        return rel
+
+    def _risk_feedback(self, rel: Any) -> None:
+        danger = self.risk.update(rel.ranges, rel.dcpa, rel.tcpa)
+        if danger is None:
+            return
+        self.tracking.fuse()
+        if not len(self.tracking):
+            return
+        cfg = self.config
+        ids, pred, _ = self.tracking.predict_positions(cfg.prediction_horizon, cfg.obstacle_step)
+        keep = [k for k, tid in enumerate(ids) if danger[tid]]
+        if keep:
+            self._require().set_predicted_obstacles(pred[keep], cfg.obstacle_step, replan=True)
+            self.risk.mark_replanned([ids[k] for k in keep])
+        self.risk.restart()
+
+    def _guide(self, world: Any) -> Guidance:
+        fleet = world.fleet
+        self.guidance = self._require().update(fleet.position[self.ship], float(fleet.heading[self.ship]), world.time)
+        return self.guidance
