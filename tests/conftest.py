@@ -4,11 +4,19 @@
   independent oracle of the D* Lite and A* tests;
 - :func:`open_water`: a hand-built scenario with Viknes 830 ships in the default area;
 - the ``rng`` fixture.
+
+It also pins torch to one intra-op thread (see below).
 """
 
 from __future__ import annotations
 
 import math
+import os
+
+# One torch thread per test process: pytest -n 2 on a 2-core machine would otherwise run 2 × 2 intra-op threads
+# that spin against each other (a checkpoint episode took 3 minutes instead of 10 s). Set before torch loads.
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
 from collections.abc import Callable, Sequence
 
 import numpy as np

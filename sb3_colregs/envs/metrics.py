@@ -32,6 +32,7 @@ import numpy as np
 
 from sb3_colregs.colregs import ColregsConfig, cpa, score_episode
 from sb3_colregs.colregs.trajectory import Trajectory
+from sb3_colregs.units import wrap_to_pi
 
 #: Look-ahead (s) within which a predicted CPA counts as imminent for ``min_dcpa_m``.
 IMMINENT_TCPA_S: float = 120.0
@@ -144,7 +145,7 @@ def path_length_and_curvature(position: np.ndarray) -> tuple[float, float]:
     if keep.sum() < 2 or length <= 0:
         return length, 0.0
     theta = np.arctan2(seg[keep, 1], seg[keep, 0])
-    dtheta = (np.diff(theta) + np.pi) % (2 * np.pi) - np.pi
+    dtheta = wrap_to_pi(np.diff(theta))
     return length, float(np.abs(dtheta).sum() / length)
 
 

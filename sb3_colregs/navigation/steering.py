@@ -26,6 +26,7 @@ import math
 
 import numpy as np
 
+from sb3_colregs.units import wrap_to_pi
 from sb3_colregs.world.vessel import VesselParams
 
 #: Lower bound of the speed (fraction of U_ref) used to evaluate speed-scaled Nomoto constants.
@@ -89,7 +90,7 @@ class HeadingController:
         :return: δ_c, array broadcast over the inputs.
         """
         k, t, cap = self.constants(speed)
-        err = (np.asarray(heading_cmd, dtype=np.float64) - heading + math.pi) % (2.0 * math.pi) - math.pi
+        err = wrap_to_pi(np.asarray(heading_cmd, dtype=np.float64) - heading)
         r_d = np.clip(err / self.tau_psi, -cap, cap)
         delta = (r_d + (t / self.tau_r) * (r_d - yaw_rate)) / k
         dmax = self.params.delta_max

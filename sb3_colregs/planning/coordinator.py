@@ -39,6 +39,7 @@ import numpy as np
 from sb3_colregs.planning.dstar_lite import DStarLite
 from sb3_colregs.planning.obstacle_costs import GridGeometry, cells_in_disks, max_per_cell, obstacle_multipliers
 from sb3_colregs.planning.smoothing import SmoothingInfo, smooth_path
+from sb3_colregs.units import wrap_to_pi
 
 #: Segments beyond the current one searched per step for the nearest segment.
 _SEARCH_AHEAD = 3
@@ -376,7 +377,7 @@ class Coordinator:
         return Guidance(
             waypoints=self._lookahead[k : k + cfg.n_lookahead].copy(),
             cross_track_error=cte,
-            heading_error=(course - heading + math.pi) % (2.0 * math.pi) - math.pi,
+            heading_error=wrap_to_pi(course - heading),
             course=course,
             along_track=along,
             route_length=self._cum[-1],

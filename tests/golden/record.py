@@ -56,7 +56,12 @@ def obs_digest(obs: dict[str, np.ndarray]) -> str:
 
 
 def _model(name: str) -> Any:
+    import torch
     from stable_baselines3 import SAC
+
+    # Float reductions depend on the number of intra-op threads: pin it, so that the golden actions are the same
+    # on every machine (and in every pytest-xdist worker).
+    torch.set_num_threads(1)
 
     from sb3_colregs.pretrained import checkpoint_path
 
