@@ -225,7 +225,7 @@ class ColregsNavEnv(gym.Env):
         if case is not None:
             if scenario != "imazu":
                 raise ValueError(f"case is only valid with scenario='imazu', got scenario={scenario!r}")
-            if not (isinstance(case, (int, np.integer)) and 1 <= int(case) <= 22):
+            if isinstance(case, bool) or not (isinstance(case, (int, np.integer)) and 1 <= int(case) <= 22):
                 raise ValueError(f"case must be an int in 1..22, got {case!r}")
             kwargs["case"] = int(case)
         if isinstance(scenario, ScenarioSpec):
@@ -300,11 +300,16 @@ class ColregsNavEnv(gym.Env):
         self._reference = RoleReference(world.n_targets)
         self._reference.update(world.roles, float(world.fleet.cog[0]), float(world.fleet.speed[0]))
         self._episode_return = 0.0
+        self._episode_over = False
         return obs, {"scenario": spec.name, "time_limit": self.time_limit, "route_length_m": route_length}
 
     # ------------------------------------------------------------------ step
     def step(self, action: np.ndarray):
         world = self._require_world()
+        if self._episode_over:
+            # Gymnasium leaves stepping past the end undefined; here it would pay the goal bonus again and flip
+            # ``terminated`` back to False, so it is an error, like stepping before reset.
+            raise RuntimeError("ColregsNavEnv: the episode has ended (terminated or truncated); call reset()")
         a = _checked_action(action)
         prev_goal, prev_speed = world.goal_distance, float(world.fleet.speed[0])
         world.step(*self.action_to_commands(a), self.config.dt)
@@ -325,6 +330,7 @@ class ColregsNavEnv(gym.Env):
             "out_of_area": bool(world.out_of_area),
         }
         obs = self._builder.push(self._frame())
+        self._episode_over = terminated or truncated
         if terminated or truncated:
             info["episode_metrics"] = self._episode_metrics(bool(success), truncated).to_dict()
             info["is_success"] = bool(success)
@@ -401,8 +407,12 @@ class ColregsNavEnv(gym.Env):
 
 
 def _checked_action(action: np.ndarray) -> np.ndarray:
-    """The action as float64 clipped to [-1, 1]; a wrong shape or a non-finite value raises ``ValueError``."""
-    a = np.asarray(action, dtype=np.float64)
+    """The action as float64 clipped to [-1, 1]; a wrong type or shape or a non-finite value raises ``ValueError``."""
+    raw = np.asarray(action)
+    # Real numbers only: numpy would silently read "0.5" as 0.5, True as 1.0 and drop an imaginary part.
+    if raw.dtype.kind not in "fiu":
+        raise ValueError(f"action must be real numbers (float or int), got dtype {raw.dtype} ({action!r})")
+    a = raw.astype(np.float64)
     if a.shape != (2,):
         raise ValueError(f"action must have shape (2,), got {a.shape}")
     if not np.all(np.isfinite(a)):

@@ -54,6 +54,7 @@ from typing import Any
 
 import numpy as np
 import shapely
+from scipy.spatial import cKDTree
 from shapely.geometry import Polygon
 
 from sb3_colregs.units import KNOT, wrap_to_pi
@@ -66,6 +67,9 @@ BEHAVIOURS: tuple[str, ...] = KINDS
 #: Largest chart grid accepted (cells); a 10 km area at 5 m is 4e6 cells.
 MAX_GRID_CELLS: int = 16_000_000
 DEFAULT_AREA: tuple[float, float, float, float] = (0.0, 10000.0, 0.0, 10000.0)
+#: Largest episode time limit accepted (s): 10 days of simulated time. Beyond it a 1 s decision step
+#: would be a run of 10⁶ steps and more; a larger value is a typo, not an experiment.
+MAX_TIME_LIMIT: float = 864_000.0
 
 Point = tuple[float, float]
 
@@ -79,7 +83,10 @@ def known_vessel_classes() -> tuple[str, ...]:
 def _finite(path: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise ValueError(f"{path}: must be a number, got {value!r} ({type(value).__name__})")
-    value = float(value)
+    try:
+        value = float(value)
+    except OverflowError:  # a huge int (YAML reads 400 digits as an int) does not fit a float
+        raise ValueError(f"{path}: must be a finite number, got an integer of {len(str(value))} digits") from None
     if not math.isfinite(value):
         raise ValueError(f"{path}: must be finite, got {value}")
     return value
@@ -136,6 +143,14 @@ def _params(path: str, value: Any) -> dict[str, float]:
     return out
 
 
+def _within_class(path: str, speed: float, vessel_class: str) -> float:
+    """The speed, or an error when the vessel class cannot sail that fast through the water."""
+    u_max = VESSEL_CLASSES[vessel_class].U_max
+    if speed > u_max:
+        raise ValueError(f"{path}: {speed:g} m/s is above the {vessel_class} top speed U_max = {u_max:g} m/s")
+    return speed
+
+
 # ----------------------------------------------------------------------------- dataclasses
 @dataclass
 class OwnShipSpec:
@@ -160,6 +175,9 @@ class OwnShipSpec:
         self.heading = float(wrap_to_pi(_finite("heading", self.heading)))
         self.speed = _nonneg("speed", self.speed)
         self.vessel_class = _choice("vessel_class", self.vessel_class, known_vessel_classes())
+        self.speed = _within_class("speed", self.speed, self.vessel_class)
+        if math.hypot(self.goal[0] - self.start[0], self.goal[1] - self.start[1]) < 1.0:
+            raise ValueError(f"goal: must differ from start (at least 1 m apart), got {list(self.goal)}")
 
 
 @dataclass
@@ -195,7 +213,7 @@ class TargetSpec:
         self.north = _finite("north", self.north)
         self.east = _finite("east", self.east)
         self.course = float(wrap_to_pi(_finite("course", self.course)))
-        self.speed = _nonneg("speed", self.speed)
+        self.speed = _within_class("speed", _nonneg("speed", self.speed), self.vessel_class)
         self.behaviour = _choice("behaviour", self.behaviour, BEHAVIOURS)
         if self.waypoints is not None:
             self.waypoints = _points("waypoints", self.waypoints, 1)
@@ -288,6 +306,8 @@ class ScenarioSpec:
             raise ValueError(f"area: need north_min < north_max and east_min < east_max, got {list(area)}")
         self.area = area  # type: ignore[assignment]
         self.resolution = _positive("resolution", self.resolution)
+        if not (math.isfinite(area[1] - area[0]) and math.isfinite(area[3] - area[2])):
+            raise ValueError(f"area: the extent overflows a float, got {list(area)}")
         cells = math.ceil((area[1] - area[0]) / self.resolution) * math.ceil((area[3] - area[2]) / self.resolution)
         if cells > MAX_GRID_CELLS:
             raise ValueError(
@@ -295,6 +315,8 @@ class ScenarioSpec:
             )
         if self.time_limit is not None:
             self.time_limit = _positive("time_limit", self.time_limit)
+            if self.time_limit > MAX_TIME_LIMIT:
+                raise ValueError(f"time_limit: must be <= {MAX_TIME_LIMIT:g} s (10 days), got {self.time_limit:g}")
         for label, items, cls in (("islands", self.islands, IslandSpec), ("targets", self.targets, TargetSpec)):
             for i, item in enumerate(items):
                 if not isinstance(item, cls):
@@ -303,11 +325,13 @@ class ScenarioSpec:
             raise ValueError(f"own_ship: must be an OwnShipSpec, got {type(self.own_ship).__name__}")
         if not isinstance(self.current, CurrentSpec):
             raise ValueError(f"current: must be a CurrentSpec, got {type(self.current).__name__}")
-        names = [t.name for t in self.targets]
-        for i, n in enumerate(names):
-            if n in names[:i]:
-                raise ValueError(f"targets[{i}].name: duplicate name {n!r}")
+        seen: dict[str, int] = {}
+        for i, t in enumerate(self.targets):  # a dict, not names[:i]: O(n) for 10⁵ targets
+            if t.name in seen:
+                raise ValueError(f"targets[{i}].name: duplicate name {t.name!r} (also targets[{seen[t.name]}])")
+            seen[t.name] = i
         self._check_positions()
+        self._check_separation()
 
     def _check_positions(self) -> None:
         n0, n1, e0, e1 = self.area
@@ -318,11 +342,27 @@ class ScenarioSpec:
         land = shapely.union_all([isl.polygon() for isl in self.islands]) if self.islands else None
         checks = [("own_ship.start", self.own_ship.start), ("own_ship.goal", self.own_ship.goal)]
         checks += [(f"targets[{i}].north/east", t.position) for i, t in enumerate(self.targets)]
+        checks += [(f"targets[{i}].waypoints[{k}]", w) for i, t in enumerate(self.targets)
+                   for k, w in enumerate(t.waypoints or ())]
         for path, (n, e) in checks:
             if not (n0 <= n <= n1 and e0 <= e <= e1):
                 raise ValueError(f"{path}: ({n:g}, {e:g}) is outside the area {list(self.area)}")
             if land is not None and shapely.intersects_xy(land, n, e):
                 raise ValueError(f"{path}: ({n:g}, {e:g}) is on land")
+
+    def _check_separation(self) -> None:
+        """No two vessels start with touching hulls (they would collide at the first step)."""
+        if not self.targets:
+            return
+        pos = np.array([self.own_ship.start] + [t.position for t in self.targets])
+        half = 0.5 * np.array([VESSEL_CLASSES[self.own_ship.vessel_class].length]
+                              + [VESSEL_CLASSES[t.vessel_class].length for t in self.targets])
+        # Candidate pairs within the largest contact distance, then the exact per-pair test: O(n log n).
+        for i, j in sorted(cKDTree(pos).query_pairs(2.0 * float(half.max()))):
+            if math.hypot(*(pos[i] - pos[j])) < half[i] + half[j]:
+                a = "own_ship.start" if i == 0 else f"targets[{i - 1}].north/east"
+                raise ValueError(f"targets[{j - 1}].north/east: starts in contact with {a} "
+                                 f"({math.hypot(*(pos[i] - pos[j])):.3g} m apart, hulls need {half[i] + half[j]:g} m)")
 
     # ------------------------------------------------------------------ conversions
     @property
@@ -401,17 +441,51 @@ class ScenarioSpec:
         """
         path = Path(path)
         kind = _file_kind(path)
-        text = path.read_text()
         try:
-            if kind == "json":
-                data = json.loads(text)
-            else:
-                import yaml
-
-                data = yaml.safe_load(text)
+            text = path.read_text(encoding="utf-8")
+        except UnicodeDecodeError as exc:
+            raise ValueError(f"{path}: not a UTF-8 text file ({exc.reason} at byte {exc.start})") from None
+        try:
+            data = json.loads(text, object_pairs_hook=_unique_keys) if kind == "json" else _load_yaml(text)
+        except _DuplicateKeyError as exc:
+            raise ValueError(f"{path}: {exc}") from None
         except Exception as exc:  # the parser's own exception types differ; report uniformly
             raise ValueError(f"{path}: cannot parse {kind.upper()}: {exc}") from exc
         return _parse_scenario(data)
+
+
+class _DuplicateKeyError(ValueError):
+    """A mapping names a key twice: the parsers would silently keep the last value."""
+
+
+def _unique_keys(pairs: list[tuple[Any, Any]]) -> dict[Any, Any]:
+    out: dict[Any, Any] = {}
+    for key, value in pairs:
+        if key in out:
+            raise _DuplicateKeyError(f"duplicate key {key!r}")
+        out[key] = value
+    return out
+
+
+def _load_yaml(text: str) -> Any:
+    """``yaml.safe_load`` that refuses duplicate keys (PyYAML keeps the last one without a word)."""
+    import yaml
+
+    class _Loader(yaml.SafeLoader):
+        pass
+
+    def mapping(loader: yaml.SafeLoader, node: yaml.MappingNode) -> dict[Any, Any]:
+        loader.flatten_mapping(node)
+        out: dict[Any, Any] = {}
+        for key_node, value_node in node.value:
+            key = loader.construct_object(key_node, deep=True)
+            if key in out:
+                raise _DuplicateKeyError(f"duplicate key {key!r} (line {key_node.start_mark.line + 1})")
+            out[key] = loader.construct_object(value_node, deep=True)
+        return out
+
+    _Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, mapping)
+    return yaml.load(text, Loader=_Loader)  # a SafeLoader subclass: builds plain types only
 
 
 def _file_kind(path: Path) -> str:

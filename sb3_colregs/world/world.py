@@ -304,7 +304,9 @@ class World:
         self.collision = False
         self._pn = self._pe = np.zeros(0)
         self._near = float(self.collision_distance.max(initial=0.0)) + 100.0  # swept test below this range
-        self._recorder = _Recorder(self.n, int((spec.time_limit or 3600.0) + 2)) if cfg.record else None
+        # Start with at most an hour of rows and double as needed: a 10-day time limit must not reserve
+        # gigabytes up front.
+        self._recorder = _Recorder(self.n, int(min(spec.time_limit or 3600.0, 3600.0) + 2)) if cfg.record else None
         self._init_ships()
         # Before the first step the fleet knows no current: ground velocity = water velocity + current.
         self._vel0 = None
