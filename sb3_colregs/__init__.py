@@ -19,7 +19,8 @@ from sb3_colregs._lazy import lazy_getattr
 
 __version__ = "0.1.0"
 
-_ENTRY = "sb3_colregs.envs.nav:ColregsNavEnv"
+#: Entry point of every registered env id (the training recipe checks ids against it).
+ENV_ENTRY_POINT = "sb3_colregs.envs.nav:ColregsNavEnv"
 _ENVS: dict[str, dict[str, Any]] = {
     "ColregsNav-v0": {},
     "ColregsStatic-v0": {"scenario": "static"},
@@ -29,14 +30,14 @@ _ENVS: dict[str, dict[str, Any]] = {
 }
 for _env_id, _kwargs in _ENVS.items():
     if _env_id not in registry:
-        register(id=_env_id, entry_point=_ENTRY, kwargs=_kwargs)
+        register(id=_env_id, entry_point=ENV_ENTRY_POINT, kwargs=_kwargs)
 
 _LAZY = {
     "TESAC": "sb3_colregs.tesac",
     "TEFeaturesExtractor": "sb3_colregs.nn",
 }
 
-__all__ = ["TESAC", "TEFeaturesExtractor", "__version__"]
+__all__ = ["ENV_ENTRY_POINT", "TESAC", "TEFeaturesExtractor", "__version__"]
 
 
 __getattr__ = lazy_getattr("sb3_colregs", _LAZY)

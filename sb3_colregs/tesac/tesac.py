@@ -21,6 +21,7 @@ from typing import Any, TypeVar
 
 import numpy as np
 import torch as th
+from gymnasium import spaces
 from stable_baselines3 import SAC
 from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.noise import ActionNoise
@@ -173,6 +174,26 @@ class TESAC(SAC):
             device=device,
             _init_setup_model=_init_setup_model,
         )
+
+    @classmethod
+    def load(cls, path: Any, env: GymEnv | None = None, device: th.device | str = "auto", **kwargs: Any) -> TESAC:
+        """``SAC.load`` plus a check that the checkpoint is a TE-SAC one.
+
+        A plain SAC trained behind ``FlattenObservation`` loads into this class without complaint and would then
+        be evaluated under the wrong name, so a checkpoint whose observation space is not the windowed ``Dict``
+        is refused with what it is instead.
+
+        :raises ValueError: the checkpoint was not trained on the Dict observation.
+        """
+        model = super().load(path, env=env, device=device, **kwargs)
+        if not isinstance(model.observation_space, spaces.Dict):
+            extractor = type(getattr(model.policy.actor, "features_extractor", None)).__name__
+            raise ValueError(
+                f"{path}: not a TE-SAC checkpoint: its observation space is {model.observation_space} (features "
+                f"extractor {extractor}), e.g. a plain SAC on the flattened window; load it with "
+                "stable_baselines3.SAC.load (evaluate: --controller sac)"
+            )
+        return model
 
     @property
     def per_beta(self) -> float:

@@ -16,7 +16,7 @@ from typing import Any
 
 import gymnasium as gym
 
-import sb3_colregs  # noqa: F401  (registers the Colregs* envs the registry check looks for)
+import sb3_colregs  # registers the Colregs* envs the registry check looks for
 from sb3_colregs.training.hyperparams import default_hyperparams_path, load_hyperparams
 
 __all__ = ["ALGOS", "CURRICULUM_ENVS", "ENCODERS", "VEC_ENVS", "TrainConfig", "TrainConfigError"]
@@ -187,10 +187,13 @@ class TrainConfig:
 
     def _check_rules(self) -> None:
         """The rules of the CLI's argument checks, in the same order."""
+        known = sorted(e for e, spec in gym.registry.items() if spec.entry_point == sb3_colregs.ENV_ENTRY_POINT)
         if self.env_id not in gym.registry:
-            known = sorted(e for e in gym.registry if e.startswith("Colregs"))
             raise TrainConfigError("env_id", "{env_id} {value!r} is not registered; sb3_colregs provides {known}",
                                    value=self.env_id, known=known)
+        if self.env_id not in known:  # e.g. CartPole-v1: the extractor and the recipe need the ColregsNav spaces
+            raise TrainConfigError("env_id", "{env_id} {value!r} is not a ColregsNav env; sb3_colregs provides "
+                                   "{known}", value=self.env_id, known=known)
         for name in _OPTIONAL_INT_FIELDS:
             low = 0 if name == "learning_starts" else 1
             value = getattr(self, name)

@@ -15,6 +15,7 @@ never lost.
 from __future__ import annotations
 
 import json
+import shutil
 import sys
 import time
 from dataclasses import dataclass
@@ -85,6 +86,8 @@ def train(config: TrainConfig, *, command: str | None = None) -> TrainResult:
     from stable_baselines3.common.callbacks import CallbackList
     from stable_baselines3.common.logger import configure
 
+    from sb3_colregs.training.safe_save import atomic_save, sigterm_as_interrupt
+
     if config.threads:
         torch.set_num_threads(config.threads)
     try:
@@ -92,40 +95,49 @@ def train(config: TrainConfig, *, command: str | None = None) -> TrainResult:
     except ValueError as exc:
         raise SetupError(str(exc)) from exc
     env_kwargs = _env_kwargs(config)
-    run_dir = next_run_dir(config.log_folder / config.algo, config.env_id)
+    try:
+        run_dir = next_run_dir(config.log_folder / config.algo, config.env_id)
+    except OSError as exc:
+        raise SetupError(f"log folder {str(config.log_folder)!r}: cannot create the run folder: {exc}") from exc
     flatten = config.algo == "sac"
     to_close: list[Any] = []
     try:
-        env = build_vec_env(config.env_id, resolved.n_envs, config.seed, env_kwargs, str(run_dir / "monitor"),
-                            flatten, config.vec_env)
-        to_close.append(env)
-        eval_env = build_vec_env(config.env_id, 1, config.seed + EVAL_SEED_OFFSET, env_kwargs, None, flatten,
-                                 "dummy")
-        to_close.append(eval_env)
-    except Exception as exc:
-        _close(to_close)
-        raise SetupError(f"could not create {config.env_id} with {env_kwargs}: {exc}") from exc
-    try:
+        try:
+            env = build_vec_env(config.env_id, resolved.n_envs, config.seed, env_kwargs, str(run_dir / "monitor"),
+                                flatten, config.vec_env)
+            to_close.append(env)
+            eval_env = build_vec_env(config.env_id, 1, config.seed + EVAL_SEED_OFFSET, env_kwargs, None, flatten,
+                                     "dummy")
+            to_close.append(eval_env)
+        except Exception as exc:
+            raise SetupError(f"could not create {config.env_id} with {env_kwargs}: {exc}") from exc
         (run_dir / "monitor").mkdir(exist_ok=True)
         model = _build_model(config, resolved, env)
+    except BaseException:
+        _close(to_close)
+        shutil.rmtree(run_dir, ignore_errors=True)  # created by this call: a run that never started leaves nothing
+        raise
+    try:
         model.set_logger(configure(str(run_dir), ["stdout", "csv"] if config.verbose else ["csv"]))
-        demo_stats = _seed_with_demonstrations(model, config, env_kwargs)
-        record = _run_record(config, resolved, env_kwargs, demo_stats, command)
-        (run_dir / "config.yml").write_text(yaml.safe_dump(record, sort_keys=False), encoding="utf-8")
-        callbacks = _callbacks(config, run_dir, resolved.n_envs, eval_env, env_kwargs, to_close)
         start = time.perf_counter()
-        try:
-            # A loaded model restarts its step counter: learning_starts refills the (empty) replay buffer first.
-            model.learn(resolved.n_timesteps, callback=CallbackList(callbacks), progress_bar=config.progress)
-        except BaseException:
-            model.save(run_dir / "interrupted.zip")
-            print(f"training stopped; model saved to {run_dir / 'interrupted.zip'}", file=sys.stderr)
-            raise
+        # Everything from here on is work worth keeping: demonstrations, cloning and critic warm-up included.
+        # Ctrl-C, SIGTERM or a crash saves the model reached so far, atomically, before the error goes on.
+        with sigterm_as_interrupt():
+            try:
+                demo_stats = _seed_with_demonstrations(model, config, env_kwargs)
+                record = _run_record(config, resolved, env_kwargs, demo_stats, command)
+                (run_dir / "config.yml").write_text(yaml.safe_dump(record, sort_keys=False), encoding="utf-8")
+                callbacks = _callbacks(config, run_dir, resolved.n_envs, eval_env, env_kwargs, to_close)
+                # A loaded model restarts its step counter: learning_starts refills the (empty) replay buffer.
+                model.learn(resolved.n_timesteps, callback=CallbackList(callbacks), progress_bar=config.progress)
+            except BaseException:
+                saved = atomic_save(model, run_dir / "interrupted.zip")
+                print(f"training stopped; model saved to {saved}", file=sys.stderr)
+                raise
         elapsed = time.perf_counter() - start
     finally:
         _close(to_close)
-    final = run_dir / f"{config.env_id}.zip"
-    model.save(final)
+    final = atomic_save(model, run_dir / f"{config.env_id}.zip")
     summary = {"training_time_s": elapsed, "timesteps": int(model.num_timesteps), "model": str(final)}
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2), encoding="utf-8")
     return TrainResult(run_dir=run_dir, model_path=final, timesteps=int(model.num_timesteps),
@@ -150,15 +162,21 @@ def _build_model(config: TrainConfig, resolved: ResolvedModel, env: Any) -> Any:
 
     algo_cls = TESAC if config.algo == "tesac" else SAC
     kwargs = resolved.model_kwargs
-    try:
-        if config.load is not None:
+    if config.load is not None:
+        try:
             # Architecture and hyperparameters come from the checkpoint; the replay buffer starts empty.
             return algo_cls.load(config.load, env=env, device=config.device, verbose=config.verbose,
                                  buffer_size=kwargs.get("buffer_size", 300_000))
+        except Exception as exc:  # a truncated or corrupt zip fails deep inside SB3 (AssertionError, Unpickling...)
+            raise SetupError(f"--load {str(config.load)!r}: not a readable {config.algo} checkpoint: "
+                             f"{type(exc).__name__}: {exc}") from exc
+    try:
         return algo_cls(resolved.policy, env, seed=config.seed, device=config.device, verbose=config.verbose,
                         **kwargs)
     except (TypeError, ValueError) as exc:
-        raise SetupError(f"invalid hyperparameters or checkpoint for {config.algo}: {exc}") from exc
+        raise SetupError(f"invalid hyperparameters for {config.algo}: {exc}") from exc
+    except RuntimeError as exc:  # torch: an unknown or unavailable device
+        raise SetupError(f"device {config.device!r}: {exc}") from exc
 
 
 def _seed_with_demonstrations(model: Any, config: TrainConfig, env_kwargs: dict[str, Any]) -> dict[str, Any] | None:
@@ -227,18 +245,20 @@ def _callbacks(
     to_close: list[Any],
 ) -> list[Any]:
     """Checkpoint, evaluation and curriculum callbacks; frequencies are per env step, SB3 counts VecEnv steps."""
-    from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
+    from stable_baselines3.common.callbacks import EvalCallback
 
     from sb3_colregs.tesac.callbacks import PAPER_PHASES, CurriculumCallback
+    from sb3_colregs.training.safe_save import AtomicCheckpointCallback, SaveBestModel
 
     callbacks: list[Any] = []
     if config.save_freq:
-        callbacks.append(CheckpointCallback(max(config.save_freq // n_envs, 1), str(run_dir / "checkpoints"),
-                                            name_prefix=config.algo))
+        callbacks.append(AtomicCheckpointCallback(max(config.save_freq // n_envs, 1), run_dir / "checkpoints",
+                                                  name_prefix=config.algo))
     if config.eval_freq:
+        # best_model.zip through SaveBestModel: EvalCallback's own save would overwrite it in place.
         callbacks.append(EvalCallback(eval_env, n_eval_episodes=config.eval_episodes,
                                       eval_freq=max(config.eval_freq // n_envs, 1), log_path=str(run_dir),
-                                      best_model_save_path=str(run_dir), deterministic=True,
+                                      callback_on_new_best=SaveBestModel(run_dir), deterministic=True,
                                       verbose=config.verbose))
     if config.curriculum:
         cur_eval = build_vec_env(config.env_id, 1, config.seed + CURRICULUM_SEED_OFFSET, env_kwargs, None,
