@@ -47,6 +47,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import subprocess
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -61,7 +63,7 @@ from sb3_colregs.training import (
     load_hyperparams,
     run_study,
 )
-from sb3_colregs.training.optuna_study import SAMPLERS
+from sb3_colregs.training.optuna_study import GRACE_PERIOD_S, HEARTBEAT_INTERVAL_S, SAMPLERS
 from sb3_colregs.training.weights_study import WEIGHTS, grid_values
 
 __all__ = ["main", "parse_args"]
@@ -80,7 +82,9 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2], help="training seeds per trial (default 0 1 2)")
     p.add_argument("--n-timesteps", type=int, required=True, help="training steps per seed")
     p.add_argument("--eval-episodes", type=int, default=20, help="held-out evaluation episodes per seed")
-    p.add_argument("--storage", required=True, help="Optuna RDB URL, e.g. sqlite:///study.db")
+    p.add_argument("--storage", required=True,
+                   help="Optuna storage: an RDB URL (sqlite:///study.db, postgresql+psycopg2://user@host/db) or "
+                        "journal:PATH (journal file)")
     p.add_argument("--study-name", required=True)
     p.add_argument("--out", required=True, help="folder for trials.csv, best.json and models/")
     p.add_argument("--sampler", choices=SAMPLERS, default="grid")
@@ -97,14 +101,28 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     p.add_argument("--n-envs", type=int, default=None)
     p.add_argument("--device", default="auto")
     p.add_argument("--threads", type=int, default=1, help="torch threads (default 1; 0 = torch default)")
+    p.add_argument("--n-workers", type=int, default=1,
+                   help="worker processes on this machine (default 1); run the same command on other machines "
+                        "with the same --storage to add workers there")
+    p.add_argument("--heartbeat-interval", type=int, default=HEARTBEAT_INTERVAL_S,
+                   help=f"s between trial heartbeats (RDB storages; default {HEARTBEAT_INTERVAL_S})")
+    p.add_argument("--grace-period", type=int, default=GRACE_PERIOD_S,
+                   help=f"s without a heartbeat before a trial counts as killed and is retried once "
+                        f"(default {GRACE_PERIOD_S})")
     args = p.parse_args(argv)
 
     if args.trials < 1:
         p.error(f"--trials must be >= 1, got {args.trials}")
     if args.threads < 0:
         p.error("--threads must be >= 0")
-    if "://" not in args.storage:
-        p.error(f"--storage must be an Optuna RDB URL such as sqlite:///study.db, got {args.storage!r}")
+    if "://" not in args.storage and not (args.storage.startswith("journal:") and len(args.storage) > 8):
+        p.error(f"--storage must be an Optuna RDB URL such as sqlite:///study.db or journal:PATH, got "
+                f"{args.storage!r}")
+    if args.n_workers < 1:
+        p.error(f"--n-workers must be >= 1, got {args.n_workers}")
+    if args.heartbeat_interval < 1 or args.grace_period <= args.heartbeat_interval:
+        p.error("--heartbeat-interval must be >= 1 and --grace-period larger than it, got "
+                f"{args.heartbeat_interval} and {args.grace_period}")
     if not args.study_name.strip():
         p.error("--study-name must not be empty")
     out = Path(args.out)
@@ -144,13 +162,43 @@ def main(argv: Sequence[str] | None = None) -> Any:
 
     :param argv: the arguments (default ``sys.argv[1:]``).
     """
+    argv = list(sys.argv[1:] if argv is None else argv)
     args = parse_args(argv)
+    study_kwargs = dict(storage=args.storage, study_name=args.study_name, out=Path(args.out), trials=args.trials,
+                        sampler=args.sampler, sampler_seed=args.sampler_seed, grid=args.grid, device=args.device,
+                        threads=args.threads, heartbeat_interval=args.heartbeat_interval,
+                        grace_period=args.grace_period)
+    workers: list[subprocess.Popen] = []
     try:
-        return run_study(args.cfg, storage=args.storage, study_name=args.study_name, out=Path(args.out),
-                         trials=args.trials, sampler=args.sampler, sampler_seed=args.sampler_seed, grid=args.grid,
-                         device=args.device, threads=args.threads)
+        if args.n_workers > 1:
+            # Create the study and enqueue the grid once, then start the other workers on it.
+            run_study(args.cfg, prepare_only=True, **study_kwargs)
+            child = [sys.executable, "-m", "sb3_colregs.tune", *_without_n_workers(argv), "--n-workers", "1"]
+            workers = [subprocess.Popen(child) for _ in range(args.n_workers - 1)]
+        study = run_study(args.cfg, **study_kwargs)
     except SetupError as exc:
         raise SystemExit(f"error: {exc}") from exc
+    finally:
+        codes = [w.wait() for w in workers]
+    if any(codes):
+        print(f"worker exit codes: {codes}", file=sys.stderr)
+    if workers:
+        from sb3_colregs.training import write_results
+
+        write_results(study, Path(args.out), args.cfg)  # every worker's trials, now that all have finished
+    return study
+
+
+def _without_n_workers(argv: list[str]) -> list[str]:
+    out, skip = [], False
+    for a in argv:
+        if skip:
+            skip = False
+        elif a == "--n-workers":
+            skip = True
+        elif not a.startswith("--n-workers="):
+            out.append(a)
+    return out
 
 
 if __name__ == "__main__":

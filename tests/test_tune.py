@@ -164,8 +164,10 @@ def test_interrupted_trial_is_requeued_with_its_weights(tmp_path: Path, monkeypa
     monkeypatch.setattr(weights_study, "train_and_evaluate", interrupt)
     with pytest.raises(KeyboardInterrupt):
         tune.main(_argv(tmp_path, "--sampler", "tpe", trials=1))
-    (t0,) = _load(tmp_path).trials
+    # Re-queued at once (not only on the next run), so an immediate rerun resumes it.
+    t0, waiting = _load(tmp_path).trials
     assert t0.state == optuna.trial.TrialState.FAIL and t0.user_attrs["interrupted"] is True
+    assert waiting.state == optuna.trial.TrialState.WAITING and waiting.user_attrs["retry_of"] == 0
 
     calls: list = []
     monkeypatch.setattr(weights_study, "train_and_evaluate", _fake_success(calls))

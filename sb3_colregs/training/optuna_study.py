@@ -13,7 +13,11 @@ from __future__ import annotations
 import csv
 import json
 import math
+import os
+import signal
+import socket
 import sys
+import time
 import warnings
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -29,12 +33,14 @@ from sb3_colregs.training.weights_study import (
     make_objective,
 )
 
-__all__ = ["GRACE_PERIOD_S", "HEARTBEAT_INTERVAL_S", "SAMPLERS", "run_study", "write_results"]
+__all__ = ["GRACE_PERIOD_S", "HEARTBEAT_INTERVAL_S", "SAMPLERS", "open_storage", "run_study", "write_results"]
 
 SAMPLERS = ("grid", "tpe")
 #: Optuna heartbeat: a RUNNING trial without a heartbeat for GRACE_PERIOD_S is failed and re-queued on resume.
 HEARTBEAT_INTERVAL_S = 30
 GRACE_PERIOD_S = 90
+#: s between looks at the study while this worker has nothing to pop but other trials still run.
+POLL_S = 2.0
 
 _COLUMNS = ("number", "state", *WEIGHTS, "objective", "success_rate", "compliance_rate", "unsafe_rate",
             "collision_rate", "grounding_rate", "timeout_rate", "n_episodes", "duration_s", "error")
@@ -56,11 +62,15 @@ def run_study(
     grid: Mapping[str, Sequence[float] | None] | None = None,
     device: str = "auto",
     threads: int = 1,
+    heartbeat_interval: int = HEARTBEAT_INTERVAL_S,
+    grace_period: int = GRACE_PERIOD_S,
+    prepare_only: bool = False,
 ) -> Any:
-    """Run (or resume) the study until it has ``trials`` finished trials; write the result files.
+    """Work on (or resume) the study until it has ``trials`` finished trials; write the result files.
 
     :param cfg: what every trial trains and evaluates.
-    :param storage: Optuna RDB URL, e.g. ``sqlite:///study.db``.
+    :param storage: an Optuna RDB URL (``sqlite:///study.db``, ``postgresql+psycopg2://user@host/db``) or
+        ``journal:PATH`` (Optuna's journal file storage).
     :param study_name: the study's name in the storage.
     :param out: folder for ``trials.csv``, ``best.json`` and ``models/``.
     :param trials: finished trials the study should have.
@@ -72,6 +82,10 @@ def run_study(
         :data:`~sb3_colregs.training.weights_study.DEFAULT_GRID`).
     :param device: torch device.
     :param threads: torch threads (0 = torch's default).
+    :param heartbeat_interval: s between a running trial's heartbeats (RDB storages).
+    :param grace_period: s without a heartbeat after which a RUNNING trial counts as killed.
+    :param prepare_only: create the study and enqueue the grid, then return without training (a launcher
+        does this once before it starts its workers).
     :return: the ``optuna.Study``.
     :raises ValueError: for bad arguments.
     :raises SetupError: when the env, the model or the storage cannot be used, or the study exists with other
@@ -86,8 +100,8 @@ def run_study(
     points = {name: grid_values(name, (grid or {}).get(name)) for name in WEIGHTS}
     out.mkdir(parents=True, exist_ok=True)
     check_buildable(cfg)
-    study = optuna.create_study(storage=_storage(storage), study_name=study_name, direction="maximize",
-                                load_if_exists=True)
+    study = optuna.create_study(storage=open_storage(storage, heartbeat_interval, grace_period),
+                                study_name=study_name, direction="maximize", load_if_exists=True)
     if study.direction != optuna.study.StudyDirection.MAXIMIZE:
         raise SetupError(f"study {study_name!r} exists and minimises; use another study name")
     stored = study.user_attrs.get("config")
@@ -112,34 +126,153 @@ def run_study(
     else:
         # Offset by the trials so far: a resumed study must not replay the first run's random samples.
         study.sampler = optuna.samplers.TPESampler(seed=sampler_seed + len(study.trials))
-    remaining = trials - sum(1 for t in study.get_trials(deepcopy=False) if _counted(t))
-    if sampler == "grid" and study.sampler.is_exhausted(study) and not requeued:
-        print(f"every point of the grid has been evaluated in study {study_name!r}")
-    elif remaining <= 0:
-        print(f"study {study_name!r} already has {trials} finished trials")
-    else:
-        import torch
-
-        if threads:
-            torch.set_num_threads(threads)
-        try:
-            study.optimize(make_objective(cfg, out, device), n_trials=remaining, catch=(Exception,))
-        finally:
-            write_results(study, out, cfg)
+    if sampler == "grid":
+        order = _grid_order(points)
+        trials = min(trials, len(order))
+        _enqueue_missing(study, order[:trials])
+    if prepare_only:
         return study
-    write_results(study, out, cfg)
+    import torch
+
+    if threads:
+        torch.set_num_threads(threads)
+    try:
+        _work(study, make_objective(cfg, out, device), trials)
+    finally:
+        write_results(study, out, cfg)
     return study
 
 
-def _storage(url: str) -> Any:
-    """An RDB storage with heartbeats, so that trials of a killed process are detected as stale."""
+def _grid_order(points: Mapping[str, Sequence[float]]) -> list[dict[str, float]]:
+    """The grid points in a fixed order: the product of the weights' values, α slowest."""
+    import itertools
+
+    return [dict(zip(WEIGHTS, combo)) for combo in itertools.product(*(points[name] for name in WEIGHTS))]
+
+
+def _enqueue_missing(study: Any, plan: Sequence[Mapping[str, float]]) -> None:
+    """Enqueue every planned grid point that has no WAITING, RUNNING or finished trial yet."""
+    from optuna.trial import TrialState
+
+    have = {_key(t.params) for t in study.get_trials(deepcopy=False)
+            if t.params and (t.state in (TrialState.WAITING, TrialState.RUNNING) or _counted(t))}
+    have |= {_key(t.system_attrs.get("fixed_params", {})) for t in study.get_trials(deepcopy=False, states=(
+        TrialState.WAITING,))}
+    for point in plan:
+        if _key(point) not in have:
+            study.enqueue_trial(dict(point))
+
+
+def _key(params: Mapping[str, Any]) -> tuple[tuple[str, float], ...]:
+    return tuple(sorted((k, round(float(v), 12)) for k, v in params.items()))
+
+
+def _work(study: Any, objective: Any, trials: int) -> None:
+    """This worker's loop: pop or sample trials until the study has ``trials`` finished ones."""
+    import optuna
+    from optuna.trial import TrialState
+
+    def guarded(trial: Any) -> float:
+        try:
+            reason = _skip_reason(study, trial, trials)
+            if reason is None:  # "worker" marks the trials that train, and where
+                trial.set_user_attr("worker", f"{socket.gethostname()}:{os.getpid()}")
+        except KeyboardInterrupt:
+            trial.set_user_attr("interrupted", True)
+            raise
+        if reason is not None:
+            trial.set_user_attr("skipped", reason)
+            raise optuna.TrialPruned(reason)
+        return objective(trial)
+
+    previous = signal.getsignal(signal.SIGTERM)
+    if _main_thread():
+        signal.signal(signal.SIGTERM, _raise_interrupt)  # a batch scheduler's SIGTERM ends a trial like Ctrl-C
+    try:
+        while True:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+                optuna.storages.fail_stale_trials(study)
+            all_trials = study.get_trials(deepcopy=False)
+            finished = sum(_counted(t) for t in all_trials)
+            running = sum(t.state == TrialState.RUNNING for t in all_trials)
+            waiting = sum(t.state == TrialState.WAITING for t in all_trials)
+            if finished >= trials:
+                return
+            if waiting == 0 and finished + running >= trials:
+                if running == 0:
+                    return
+                time.sleep(POLL_S)  # another worker's trial may still fail and come back as a retry
+                continue
+            try:
+                study.optimize(guarded, n_trials=1, catch=(Exception,))
+            except KeyboardInterrupt:
+                requeued = _requeue_interrupted(study)
+                if requeued:
+                    print(f"interrupted; re-queued trial(s) {requeued} with their weights", file=sys.stderr)
+                raise
+    finally:
+        if _main_thread():
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _main_thread() -> bool:
+    import threading
+
+    return threading.current_thread() is threading.main_thread()
+
+
+def _raise_interrupt(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
+def _skip_reason(study: Any, trial: Any, trials: int) -> str | None:
+    """Why this RUNNING trial must not train (module docstring, "Guard"), or None."""
+    from optuna.trial import TrialState
+
+    me = study._storage.get_trial(trial._trial_id)
+    active = [t for t in study.get_trials(deepcopy=False)
+              if (t.state == TrialState.RUNNING and "skipped" not in t.user_attrs) or _counted(t)]
+    earlier = [t for t in active if t.number != me.number and _order(t) < _order(me)]
+    key = _point_key(me)
+    for t in earlier:
+        if key is not None and _point_key(t) == key:
+            return f"duplicate of trial {t.number}"
+    if len(earlier) >= trials:
+        return f"over budget: {trials} trials are already finished or running"
+    return None
+
+
+def _point_key(trial: Any) -> tuple[tuple[str, float], ...] | None:
+    """The weights a trial trains with: its suggested params, or before the objective has suggested them, the
+    enqueued ``fixed_params``; None for a TPE trial that has not sampled yet (it cannot duplicate a grid point)."""
+    params = trial.params or trial.system_attrs.get("fixed_params")
+    return _key(params) if params else None
+
+
+def _order(trial: Any) -> tuple[float, int]:
+    start = trial.datetime_start.timestamp() if trial.datetime_start is not None else math.inf
+    return (start, trial.number)
+
+
+def open_storage(url: str, heartbeat_interval: int = HEARTBEAT_INTERVAL_S, grace_period: int = GRACE_PERIOD_S) -> Any:
+    """The storage of ``url``: RDB (SQLite, PostgreSQL, ...) with heartbeats and one retry of a killed trial,
+    or ``journal:PATH`` for Optuna's journal file storage (no heartbeats).
+
+    :raises SetupError: when the storage cannot be opened.
+    """
     import optuna
 
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
-            return optuna.storages.RDBStorage(url, heartbeat_interval=HEARTBEAT_INTERVAL_S,
-                                              grace_period=GRACE_PERIOD_S)
+            if url.startswith("journal:"):
+                path = url[len("journal:"):]
+                return optuna.storages.JournalStorage(optuna.storages.journal.JournalFileBackend(path))
+            return optuna.storages.RDBStorage(
+                url, heartbeat_interval=heartbeat_interval, grace_period=grace_period,
+                heartbeat_stale_trial_callback=optuna.storages.RetryFailedTrialCallback(max_retry=1),
+            )
     except Exception as exc:
         raise SetupError(f"storage {url!r} could not be opened: {exc}") from exc
 
@@ -148,12 +281,14 @@ def _counted(trial: Any) -> bool:
     """Finished trials that count towards ``trials``: completed, pruned, or failed with an error."""
     from optuna.trial import TrialState
 
+    if "skipped" in trial.user_attrs:  # a guarded duplicate or over-budget trial did no work
+        return False
     return trial.state in (TrialState.COMPLETE, TrialState.PRUNED) or (
         trial.state == TrialState.FAIL and "error" in trial.user_attrs)
 
 
 def _requeue_interrupted(study: Any) -> list[int]:
-    """Re-queue (once) trials that failed without an error of their own: Ctrl-C, or stale after a kill."""
+    """Re-queue (once) trials interrupted by Ctrl-C or SIGTERM, with their weights."""
     import optuna
     from optuna.trial import TrialState
 
@@ -161,8 +296,12 @@ def _requeue_interrupted(study: Any) -> list[int]:
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
         optuna.storages.fail_stale_trials(study)
     done = set(study.user_attrs.get("requeued", []))
-    new = [t for t in study.get_trials(deepcopy=False)
-           if t.state == TrialState.FAIL and "error" not in t.user_attrs and t.number not in done and t.params]
+    trials = study.get_trials(deepcopy=False)
+    # Stale trials of killed workers are retried by Optuna's RetryFailedTrialCallback (its copies name them in
+    # ``failed_trial``); only Ctrl-C / SIGTERM interruptions are re-queued here.
+    retried = {t.system_attrs.get("failed_trial") for t in trials}
+    new = [t for t in trials if t.state == TrialState.FAIL and t.user_attrs.get("interrupted") and t.params
+           and t.number not in done and t.number not in retried]
     for t in new:
         study.enqueue_trial(dict(t.params), user_attrs={"retry_of": t.number})
     if new:
