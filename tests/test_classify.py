@@ -34,7 +34,7 @@ def oracle(op, oc, ou, tp, tc, tu, cfg: ColregsConfig) -> int:
     a = math.degrees(contact_angle(op, tp, tc))
     bw = b - 360.0 if b > 180.0 else b
     aw = a - 360.0 if a > 180.0 else a
-    lo, ho = math.degrees(cfg.abaft_beam), math.degrees(cfg.theta_ho)
+    lo, ho, doubt = math.degrees(cfg.abaft_beam), math.degrees(cfg.theta_ho), math.degrees(cfg.theta_ho_doubt)
     if lo < a < 360 - lo and ou > tu:
         return E.OVERTAKING_GIVE_WAY
     if lo < b < 360 - lo and tu > ou:
@@ -45,6 +45,8 @@ def oracle(op, oc, ou, tp, tc, tu, cfg: ColregsConfig) -> int:
         return E.CROSSING_GIVE_WAY
     if 360 - lo < b < 360 and 0 < a < lo:
         return E.CROSSING_STAND_ON
+    if abs(bw) <= doubt and abs(aw) <= doubt:  # Rule 14(c): in doubt, assume head-on
+        return E.HEAD_ON
     return E.NONE
 
 
@@ -63,6 +65,8 @@ def test_config_defaults_and_presets():
     assert (c.r_min, c.r_nm, c.r_col) == (100.0, 50.0, 30.0)
     assert (c.stage2_range, c.stage3_range, c.stage4_range, c.r_colregs) == (2500.0, 1100.0, 200.0, 2500.0)
     assert math.degrees(c.theta_ho) == pytest.approx(12.0) and math.degrees(c.abaft_beam) == pytest.approx(112.5)
+    assert math.degrees(c.theta_ho_doubt) == pytest.approx(30.0) and c.course_filter_window == 10.0
+    assert math.degrees(c.stand_on_course_tol) == pytest.approx(2.0) and c.stand_on_speed_tol == 0.2
     s = ColregsConfig.ship_scale()
     assert (s.r_min, s.r_nm, s.r_col) == (1000.0, 800.0, 200.0)
     assert (s.stage2_range, s.stage3_range, s.stage4_range) == (7000.0, 3000.0, 400.0)
@@ -80,13 +84,15 @@ def test_effective_distances_size_margin():
 
 
 @pytest.mark.parametrize("field, bad", [
-    ("theta_ho", 0.0), ("theta_ho", 1.0), ("abaft_beam", 1.0), ("d_risk", -1.0), ("r_colregs", 0.0),
+    ("theta_ho", 0.0), ("theta_ho", 1.0), ("theta_ho_doubt", 0.1), ("theta_ho_doubt", 1.0), ("abaft_beam", 1.0),
+    ("d_risk", -1.0), ("r_colregs", 0.0),
     ("r_col", 60.0), ("r_nm", 120.0), ("r_min", 40.0), ("stage4_range", 2000.0), ("stage3_range", 3000.0),
     ("stage2_range", 1000.0), ("rule8_course_change", 4.0), ("rule8_speed_reduction", 1.5),
     ("detect_course", 1.0), ("detect_speed", 0.0), ("stand_on_course_tol", -0.1), ("stand_on_speed_tol", 0.0),
     ("head_on_starboard_min", 2.0), ("head_on_port_max", -0.1), ("crossing_fail_alpha_min", 3.0),
     ("crossing_fail_alpha_max", 4.0), ("overtaking_fail_alpha", 0.0), ("clear_factor", 0.5),
-    ("latch_hysteresis", -0.1), ("d_risk", float("nan")), ("r_min", True), ("r_min", "100"),
+    ("latch_hysteresis", -0.1), ("course_filter_window", -1.0), ("d_risk", float("nan")), ("r_min", True),
+    ("r_min", "100"),
 ])
 def test_config_validation_names_field(field, bad):
     with pytest.raises(ValueError, match=field):
@@ -133,6 +139,73 @@ def test_faster_ship_from_astern_is_overtaken_stand_on():
         d = meet - p
         code = classify(o, 0.0, 5.0, p[None], [math.atan2(d[1], d[0])], [np.hypot(*d) / t_meet])[0]
         assert code == E.OVERTAKEN_STAND_ON
+
+
+def _near_reciprocal(beta_deg: float, alpha_deg: float, rng_m: float, u: float = 5.0):
+    """OS at the origin heading 000° at ``u``; TS at range ``rng_m`` on relative bearing β, heading so that
+    it sees the OS at contact angle α (χ_TS = β + 180° − α), also at ``u``."""
+    b = math.radians(beta_deg)
+    tp = rng_m * np.array([[math.cos(b), math.sin(b)]])
+    tc = math.radians(beta_deg + 180.0 - alpha_deg)
+    return tp, tc
+
+
+def test_rule_14c_near_reciprocal_is_head_on():
+    # The audit's geometry: β 341–348°, α 351–356°, DCPA 416–563 m; both ships see each other on the port bow,
+    # courses 9°–17° from reciprocal. Hand DCPA of the middle case: β = 345°, α = 354° (χ_TS = 171°), range
+    # 1500 m, both 5 m/s: p = 1500 (cos −15°, sin −15°) = (1448.89, −388.23), v = 5 (cos 171° − 1, sin 171°) =
+    # (−9.9384, 0.7822); DCPA = |p × v|/|v| = |1448.89·0.7822 − (−388.23)(−9.9384)|/9.9692 = 2725.1/9.9692
+    # = 273.35 m.
+    o = np.zeros(2)
+    no_doubt = ColregsConfig(theta_ho_doubt=math.radians(12.0))
+    # (β = 348° itself is β̃ = −12°, the inclusive edge of the clear head-on case.)
+    for beta, alpha in [(341.0, 351.0), (345.0, 354.0), (347.5, 356.0)]:
+        tp, tc = _near_reciprocal(beta, alpha, 1500.0)
+        dcpa, tcpa = cpa(tp, vel(tc, 5.0) - vel(0.0, 5.0))
+        assert tcpa[0] > 0 and dcpa[0] < 500.0
+        assert classify(o, 0.0, 5.0, tp, [tc], [5.0])[0] == E.HEAD_ON, (beta, alpha)
+        assert classify(o, 0.0, 5.0, tp, [tc], [5.0], no_doubt)[0] == E.NONE  # the clear cases leave it out
+    tp, tc = _near_reciprocal(345.0, 354.0, 1500.0)
+    assert cpa(tp, vel(tc, 5.0) - vel(0.0, 5.0))[0][0] == pytest.approx(273.35, abs=0.01)
+    # A DCPA of ~440 m: the same angles at 2400 m range (hand: 273.35·2400/1500 = 437.4 m).
+    tp, tc = _near_reciprocal(345.0, 354.0, 2400.0)
+    assert cpa(tp, vel(tc, 5.0) - vel(0.0, 5.0))[0][0] == pytest.approx(437.37, abs=0.01)
+    assert classify(o, 0.0, 5.0, tp, [tc], [5.0])[0] == E.HEAD_ON
+    # Mirror: starboard-to-starboard near-reciprocal (β 15°, α 6°) is head-on in doubt too.
+    tp, tc = _near_reciprocal(15.0, 6.0, 1500.0)
+    assert classify(o, 0.0, 5.0, tp, [tc], [5.0])[0] == E.HEAD_ON
+    # Band edges (inclusive, like θ_HO): β̃ = −30° in, −31° out.
+    assert classify(o, 0.0, 5.0, *_pair(*_near_reciprocal(330.0, 355.0, 1000.0)))[0] == E.HEAD_ON
+    assert classify(o, 0.0, 5.0, *_pair(*_near_reciprocal(329.0, 355.0, 1000.0)))[0] == E.NONE
+    # The band never takes a target that a clear case claims: β 20°, α 340° is a crossing (give-way).
+    assert classify(o, 0.0, 5.0, *_pair(*_near_reciprocal(20.0, 340.0, 1000.0)))[0] == E.CROSSING_GIVE_WAY
+
+
+def _pair(tp, tc):
+    return tp, [tc], [5.0]
+
+
+def test_rule_14c_band_keeps_role_swap_symmetry():
+    # Near-reciprocal passings on random geometry: the doubt band is symmetric in β and α, so swapping the
+    # ships keeps HEAD_ON (and every other role swaps as before).
+    rng = np.random.default_rng(7)
+    n = 4000
+    op = rng.uniform(-50, 50, size=(n, 2))
+    oc = rng.uniform(-math.pi, math.pi, n)
+    ou = rng.uniform(1.0, 8.0, n)
+    brg = oc + np.radians(rng.uniform(-35, 35, n))
+    tp = op + rng.uniform(300, 2400, n)[:, None] * np.stack([np.cos(brg), np.sin(brg)], -1)
+    tc = brg + math.pi - np.radians(rng.uniform(-35, 35, n))
+    tu = rng.uniform(1.0, 8.0, n)
+    fwd = classify(op, oc, ou, tp[:, None], tc[:, None], tu[:, None])[:, 0]
+    back = classify(tp, tc, tu, op[:, None], oc[:, None], ou[:, None])[:, 0]
+    np.testing.assert_array_equal(back, [SWAP[E(int(c))] for c in fwd])
+    b = np.degrees(np.asarray(rel_brg(op, oc, tp)))
+    a = np.degrees(np.asarray(contact_angle(op, tp, tc)))
+    bw, aw = (b + 180) % 360 - 180, (a + 180) % 360 - 180
+    in_band = (np.maximum(np.abs(bw), np.abs(aw)) > 12.0) & (np.maximum(np.abs(bw), np.abs(aw)) <= 30.0)
+    same_side = np.sign(bw) == np.sign(aw)
+    assert np.count_nonzero((fwd == E.HEAD_ON) & in_band & same_side) > 50  # the band is exercised
 
 
 def _random_collision_pairs(n: int, rng: np.random.Generator):

@@ -12,7 +12,12 @@ import pytest
 from sb3_colregs import evaluate
 from sb3_colregs.control import ORCAController
 from sb3_colregs.evaluation import aggregate, episode_seed, mean_std, per_case
-from sb3_colregs.evaluation.outputs import write_episodes_csv, write_results_json, write_summary_csv
+from sb3_colregs.evaluation.outputs import (
+    write_episodes_csv,
+    write_results_json,
+    write_summary_csv,
+    write_summary_markdown,
+)
 from sb3_colregs.units import NM
 
 SHORT = "scenario_kwargs={route_length: 1500}"  # a 1.5 km crossing: ~300 steps per episode
@@ -24,20 +29,26 @@ def _ep(seed, episode, **kw):
     return {**base, **kw}
 
 
+def _fails(**counts):
+    return {f"fail_{rule}": counts.get(f"r{rule}", 0) for rule in ("8", "13", "14", "15", "16", "17", "safety")}
+
+
 RECORDS = [
     _ep(0, 0, success=True, n_encounters=2, n_compliant=1, path_length_m=8000.0, mean_abs_curvature_rad_per_m=1e-4,
         energy_mj=50.0, min_dcpa_m=0.2 * NM, min_range_m=300.0, decision_ms_mean=10.0, n_calls=100,
-        decision_ms_p95=20.0),
+        decision_ms_p95=20.0, compliance_score=0.8, **_fails(r8=1, r14=1)),
     _ep(0, 1, success=True, n_encounters=3, n_compliant=3, path_length_m=9000.0, mean_abs_curvature_rad_per_m=3e-4,
         energy_mj=70.0, min_dcpa_m=0.1 * NM, min_range_m=100.0, decision_ms_mean=20.0, n_calls=300,
-        decision_ms_p95=40.0),
+        decision_ms_p95=40.0, compliance_score=1.0, **_fails()),
     _ep(0, 2, collision=True, n_encounters=1, path_length_m=2000.0, mean_abs_curvature_rad_per_m=9e-4,
-        energy_mj=10.0, min_dcpa_m=0.0, min_range_m=5.0, decision_ms_mean=30.0, n_calls=100, decision_ms_p95=50.0),
+        energy_mj=10.0, min_dcpa_m=0.0, min_range_m=5.0, decision_ms_mean=30.0, n_calls=100, decision_ms_p95=50.0,
+        compliance_score=0.2, **_fails(r17=1, rsafety=1)),
     _ep(1, 0, success=True, n_encounters=2, n_compliant=2, path_length_m=8200.0, mean_abs_curvature_rad_per_m=2e-4,
         energy_mj=55.0, min_dcpa_m=0.3 * NM, min_range_m=400.0, decision_ms_mean=12.0, n_calls=200,
-        decision_ms_p95=24.0),
+        decision_ms_p95=24.0, compliance_score=0.95, **_fails()),
     _ep(1, 1, grounding=True, path_length_m=1000.0, mean_abs_curvature_rad_per_m=5e-4, energy_mj=5.0,
-        min_dcpa_m=None, min_range_m=None, decision_ms_mean=8.0, n_calls=50, decision_ms_p95=10.0),
+        min_dcpa_m=None, min_range_m=None, decision_ms_mean=8.0, n_calls=50, decision_ms_p95=10.0,
+        compliance_score=None, **_fails()),
     {"controller": "x", "seed": 1, "episode": 2, "case": None, "status": "error", "error": "RuntimeError: boom"},
 ]
 
@@ -49,11 +60,17 @@ def test_aggregation_matches_hand_computation():
     # Seed 0: 2 of 3 succeed, 4 of 6 encounters compliant, path/curvature/energy over the 2 successes,
     # DCPA (0.2 + 0.1 + 0)/3 nm, decision time pooled over 500 calls. Seed 1: the crash is left out and the
     # grounded episode has no targets (no DCPA, no range).
+    # Compliance score pooled over encounters: seed 0 (2·0.8 + 3·1.0 + 1·0.2)/6 = 4.8/6, seed 1 2·0.95/2. Rule
+    # failures per seed: seed 0 one each of 8, 14, 17 and safety, seed 1 none.
     seed0 = {"success_rate_pct": 200 / 3, "compliance_rate_pct": 400 / 6, "collision_rate_pct": 100 / 3,
+             "compliance_score_pct": 480 / 6, "failures_8": 1.0, "failures_14": 1.0, "failures_17": 1.0,
+             "failures_safety": 1.0, "failures_13": 0.0,
              "grounding_rate_pct": 0.0, "path_length_km": 8.5, "curvature_1e-3_rad_per_m": 0.2, "energy_mj": 60.0,
              "min_dcpa_nm": 0.1, "min_range_m": 405 / 3, "decision_ms": (1000 + 6000 + 3000) / 500,
              "decision_ms_p95": 110 / 3}
     seed1 = {"success_rate_pct": 50.0, "compliance_rate_pct": 100.0, "collision_rate_pct": 0.0,
+             "compliance_score_pct": 95.0, "failures_8": 0.0, "failures_14": 0.0, "failures_17": 0.0,
+             "failures_safety": 0.0, "failures_13": 0.0,
              "grounding_rate_pct": 50.0, "path_length_km": 8.2, "curvature_1e-3_rad_per_m": 0.2, "energy_mj": 55.0,
              "min_dcpa_nm": 0.3, "min_range_m": 400.0, "decision_ms": (2400 + 400) / 250, "decision_ms_p95": 17.0}
     for key in seed0:
@@ -61,6 +78,20 @@ def test_aggregation_matches_hand_computation():
         assert m[key]["per_seed"] == pytest.approx([a, b]), key
         assert m[key]["mean"] == pytest.approx((a + b) / 2), key
         assert m[key]["std"] == pytest.approx(abs(a - b) / math.sqrt(2)), key  # ddof = 1 with two values
+    # Controller totals over the finished episodes.
+    assert (s["n_encounters"], s["n_compliant"]) == (8, 6)
+    assert s["rule_failures"] == {"8": 1, "13": 0, "14": 1, "15": 0, "16": 0, "17": 1, "safety": 1}
+
+
+def test_rule_failures_from_the_encounter_list_and_unknown_counts():
+    from sb3_colregs.evaluation.aggregate import rule_failures, seed_metrics
+
+    rec = _ep(0, 0, n_encounters=2, encounters=[{"failed_rules": ["8", "14"]}, {"failed_rules": ["8"]}])
+    assert rule_failures(rec) == {"8": 2, "13": 0, "14": 1, "15": 0, "16": 0, "17": 0, "safety": 0}
+    assert rule_failures(_ep(0, 1)) == dict.fromkeys(("8", "13", "14", "15", "16", "17", "safety"), 0)
+    old = _ep(0, 2, n_encounters=1)  # a record from before the counts existed
+    assert rule_failures(old) is None
+    assert seed_metrics([rec, old])["failures_8"] is None
 
 
 def test_mean_std_edge_cases():
@@ -72,12 +103,16 @@ def test_mean_std_edge_cases():
 
 
 def test_per_case_pools_seeds():
-    recs = [_ep(0, 0, controller="orca", case=3, success=True, n_encounters=1, n_compliant=1, min_range_m=200.0),
-            _ep(1, 0, controller="orca", case=3, n_encounters=1, n_compliant=0, min_range_m=100.0),
-            _ep(0, 0, controller="orca", case=5, success=True, n_encounters=2, n_compliant=1, min_range_m=50.0)]
+    recs = [_ep(0, 0, controller="orca", case=3, success=True, n_encounters=1, n_compliant=1, min_range_m=200.0,
+                compliance_score=1.0),
+            _ep(1, 0, controller="orca", case=3, n_encounters=1, n_compliant=0, min_range_m=100.0,
+                compliance_score=0.6),
+            _ep(0, 0, controller="orca", case=5, success=True, n_encounters=2, n_compliant=1, min_range_m=50.0,
+                compliance_score=0.75)]
     pc = per_case(recs)["orca"]
-    assert pc[3] == {"n": 2, "success_rate_pct": 50.0, "compliance_rate_pct": 50.0, "min_range_m": 150.0}
-    assert pc[5]["compliance_rate_pct"] == 50.0
+    assert pc[3] == {"n": 2, "success_rate_pct": 50.0, "compliance_rate_pct": 50.0,
+                     "compliance_score_pct": pytest.approx(80.0), "min_range_m": 150.0}
+    assert pc[5]["compliance_rate_pct"] == 50.0 and pc[5]["compliance_score_pct"] == 75.0
 
 
 def test_outputs_are_written_and_parse_back(tmp_path):
@@ -96,10 +131,24 @@ def test_outputs_are_written_and_parse_back(tmp_path):
         table = {r["metric"]: r for r in csv.DictReader(f)}
     assert float(table["path_length_km"]["mean"]) == pytest.approx(8.35)
     assert [float(v) for v in table["energy_mj"]["per_seed"].split(";")] == [60.0, 55.0]
+    assert float(table["compliance_score_pct"]["mean"]) == pytest.approx((80.0 + 95.0) / 2)
+    assert table["failures_8"]["per_seed"] == "1.0;0.0"
+    assert doc["summary"]["x"]["rule_failures"]["safety"] == 1
     write_episodes_csv(tmp_path / "episodes.csv", RECORDS)
     with (tmp_path / "episodes.csv").open() as f:
         eps = list(csv.DictReader(f))
     assert len(eps) == 6 and eps[-1]["status"] == "error" and eps[0]["path_length_m"] == "8000.0"
+    assert eps[0]["compliance_score"] == "0.8" and eps[0]["fail_14"] == "1"
+    recs = [_ep(0, 0, controller="orca", case=3, success=True, n_encounters=1, n_compliant=1, min_range_m=200.0,
+                compliance_score=1.0)]
+    write_summary_markdown(tmp_path / "results.md", summary, title="T", per_case=per_case(recs))
+    md = (tmp_path / "results.md").read_text().splitlines()
+    assert md[0] == "# T"
+    assert "| COLREGs compliance rate (%) | 83.3 ± 23.6 |" in md  # seeds 66.7 and 100.0
+    assert "| COLREGs compliance score (%, continuous) | 87.5 ± 10.6 |" in md  # seeds 80.0 and 95.0
+    assert "| Rule 14 failures (encounters per seed) | 0.5 ± 0.7 |" in md
+    assert "| x | 8 | 6 | 1 | 0 | 1 | 0 | 0 | 1 | 1 |" in md  # totals: encounters, compliant, 8 … safety
+    assert "| 3 | 100 / 100 / 100 / 200 |" in md
 
 
 def test_episode_seeds_are_distinct_and_documented():
@@ -172,6 +221,10 @@ def test_end_to_end_orca_and_dwa_on_the_crossing(tmp_path):
         straight = math.dist(r["start_position"], r["final_position"])
         assert r["path_length_m"] >= straight - 1e-6
         assert 0 <= r["n_compliant"] <= r["n_encounters"]
+        assert (r["compliance_score"] is None) == (r["n_encounters"] == 0)
+        assert all(r[f"fail_{rule}"] <= r["n_encounters"] for rule in ("8", "13", "14", "15", "16", "17", "safety"))
+        assert sum(r[f"fail_{rule}"] > 0 for rule in ("8", "13", "14", "15", "16", "17", "safety")) >= (
+            r["n_encounters"] - r["n_compliant"] > 0)
         assert r["energy_mj"] > 0 and r["decision_ms_mean"] > 0 and r["steps"] == r["n_calls"] > 0
         assert sum((r["success"], r["collision"], r["grounding"], r["timeout"], r["out_of_area"])) == 1
         assert r["min_range_m"] <= min(r["min_range_per_target_m"])

@@ -144,29 +144,84 @@ def test_water_connected_hand_cases() -> None:
     assert water_connected([], area, a, b, clearance=500.0)
 
 
+def _planned_track(ts, t: np.ndarray) -> np.ndarray:
+    """Positions at times ``t`` on the planned track: straight, or the route at constant speed, then straight on."""
+    if ts.behaviour != "waypoints":
+        return np.array(ts.position) + t[:, None] * _vel(ts.course, ts.speed)
+    pts = np.vstack([ts.position, ts.waypoints])
+    legs = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    s_break = np.concatenate([[0.0], np.cumsum(legs)])
+    s = ts.speed * t
+    out = np.stack([np.interp(s, s_break, pts[:, i]) for i in (0, 1)], axis=-1)
+    u = (pts[-1] - pts[-2]) / legs[-1]
+    beyond = s > s_break[-1]
+    out[beyond] = pts[-1] + (s[beyond] - s_break[-1])[:, None] * u
+    return out
+
+
 def test_dynamic_scenarios() -> None:
-    for seed in range(5):
+    kinds: dict[str, int] = {}
+    for seed in range(12):
         spec = generate("dynamic", np.random.default_rng(seed))
-        assert 2 <= len(spec.targets) <= 5 and all(t.behaviour == "constant" for t in spec.targets)
+        assert 2 <= len(spec.targets) <= 5
         assert _oracle_path_exists(spec, clearance=100.0)
         land = shapely.union_all(spec.island_polygons())
         box = shapely.box(spec.area[0], spec.area[2], spec.area[1], spec.area[3])
-        t = np.arange(0.0, spec.time_limit, 5.0)
+        # 1 s samples: the planned tracks move at most 6 m between samples, well inside the 100 m separation
+        t = np.arange(0.0, spec.time_limit, 1.0)
         tracks = []
         for ts in spec.targets:
+            kinds[ts.behaviour] = kinds.get(ts.behaviour, 0) + 1
+            assert (ts.waypoints is not None) == (ts.behaviour == "waypoints")
             assert math.dist(ts.position, spec.own_ship.start) >= 1500.0
-            pts = np.array(ts.position) + t[:, None] * _vel(ts.course, ts.speed)
+            pts = _planned_track(ts, t)
             tracks.append(pts)
             pts_in = shapely.points(pts)[shapely.contains(box, shapely.points(pts))]
             assert np.min(shapely.distance(land, pts_in)) >= 100.0 - 1e-6
+            if ts.behaviour == "waypoints":
+                wps = np.array(ts.waypoints)
+                assert len(wps) == 2 and np.all((wps >= 100.0) & (wps <= 9900.0))
+                legs = np.diff(np.vstack([ts.position, wps]), axis=0)
+                turn = abs(math.remainder(math.atan2(legs[1, 1], legs[1, 0]) - math.atan2(legs[0, 1], legs[0, 0]),
+                                          2 * math.pi))
+                assert math.radians(30.0) - 1e-9 <= turn <= math.radians(90.0) + 1e-9
+                assert math.atan2(legs[0, 1], legs[0, 0]) == pytest.approx(ts.course, abs=1e-9)
         for i in range(len(tracks)):
             for j in range(i):
-                assert np.min(np.linalg.norm(tracks[i] - tracks[j], axis=1)) >= 100.0 - 1e-6
+                assert np.min(np.linalg.norm(tracks[i] - tracks[j], axis=1)) >= 100.0 - 1e-6, seed
+    assert set(kinds) == {"constant", "waypoints", "give_way", "erratic"}  # the stage-2 mix (a quarter each)
+
+
+def test_dynamic_behaviour_fractions() -> None:
+    for seed in range(3):
+        only = generate("dynamic", np.random.default_rng(seed), colregs_fraction=1.0, waypoint_fraction=0.0,
+                        erratic_fraction=0.0)
+        assert all(t.behaviour == "give_way" for t in only.targets)
+        none = generate("dynamic", np.random.default_rng(seed), colregs_fraction=0.0, waypoint_fraction=0.0,
+                        erratic_fraction=0.0)
+        assert all(t.behaviour == "constant" for t in none.targets)
+    counts = {"give_way": 0, "waypoints": 0, "erratic": 0, "constant": 0}
+    for seed in range(40):
+        for t in generate("dynamic", np.random.default_rng(seed), n_islands=0, colregs_fraction=0.5,
+                          waypoint_fraction=0.3, erratic_fraction=0.0).targets:
+            counts[t.behaviour] += 1
+    n = sum(counts.values())
+    assert counts["erratic"] == 0
+    # binomial shares: 3.5 standard deviations at n ~ 140
+    assert abs(counts["give_way"] / n - 0.5) < 3.5 * math.sqrt(0.25 / n)
+    assert abs(counts["waypoints"] / n - 0.3) < 3.5 * math.sqrt(0.21 / n)
+    with pytest.raises(ValueError, match="colregs_fraction"):
+        generate("dynamic", np.random.default_rng(0), colregs_fraction=1.5)
+    with pytest.raises(ValueError, match="must be <= 1"):
+        generate("dynamic", np.random.default_rng(0), colregs_fraction=0.5, waypoint_fraction=0.4, erratic_fraction=0.2)
+    with pytest.raises(ValueError, match=r"dynamic: unknown option\(s\) \['colregs_share'\]"):
+        generate("dynamic", np.random.default_rng(0), colregs_share=0.5)
 
 
 # ----------------------------------------------------------------------------- 5-ship crossing
 def test_crossing_without_jitter_matches_hand_computed_file() -> None:
-    spec = generate("crossing", np.random.default_rng(0), jitter=False)
+    # The file holds the paper's geometry: the "simultaneous" variant.
+    spec = generate("crossing", np.random.default_rng(0), jitter=False, variant="simultaneous")
     path = resources.files("sb3_colregs.data").joinpath("scenarios").joinpath("crossing_5ship.yaml")
     hand = ScenarioSpec.load(path)
     assert [t.name for t in spec.targets] == [t.name for t in hand.targets]
@@ -186,10 +241,11 @@ EXPECTED_CROSSING = [
 
 @pytest.mark.parametrize("fourth", ["overtaking", "overtaken"])
 def test_crossing_roles_and_cpas(fourth: str) -> None:
+    """The paper's (simultaneous) variant: staggered CPA times 0.8–1.1 T_mid, ±40 s jitter."""
     fourth_role = Encounter.OVERTAKING_GIVE_WAY if fourth == "overtaking" else Encounter.OVERTAKEN_STAND_ON
     expected = [*EXPECTED_CROSSING[:3], fourth_role]
     for seed in range(40):
-        spec = generate("crossing", np.random.default_rng(seed), fourth=fourth)
+        spec = generate("crossing", np.random.default_rng(seed), fourth=fourth, variant="simultaneous")
         assert len(spec.targets) == 4
         assert _roles(spec) == [int(e) for e in expected], seed
         t_mid = 4000.0 / 5.0
@@ -203,6 +259,57 @@ def test_crossing_roles_and_cpas(fourth: str) -> None:
             assert lo * t_mid - 40.0 - 1e-6 <= t <= hi * t_mid + 40.0 + 1e-6
         # Each CPA happens near mid-route (the own ship's along-track position at TCPA).
         assert all(2500.0 < 5.0 * t < 5500.0 for _, t in cpas[:3])
+
+
+@pytest.mark.parametrize("fourth", ["overtaking", "overtaken"])
+def test_ordered_crossing_roles_and_cpas(fourth: str) -> None:
+    """The default (ordered) variant: same situations; port crosser first (passing astern), then head-on and
+    starboard close together, the overtaken ship last (or the overtaking one first); see test_generators_crossing
+    for the windows."""
+    fourth_role = Encounter.OVERTAKING_GIVE_WAY if fourth == "overtaking" else Encounter.OVERTAKEN_STAND_ON
+    expected = [*EXPECTED_CROSSING[:3], fourth_role]
+    for seed in range(40):
+        spec = generate("crossing", np.random.default_rng(seed), fourth=fourth)
+        assert [t.name for t in spec.targets] == ["head_on", "starboard", "port",
+                                                  "overtaken" if fourth == "overtaking" else "overtaking"]
+        assert all(t.behaviour == "constant" for t in spec.targets)
+        assert _roles(spec) == [int(e) for e in expected], seed
+        (d_ho, t_ho), (d_sb, t_sb), (d_p, t_p), (d_4, t_4) = _target_cpas(spec)
+        assert d_ho <= 60.0 + 1e-6 and d_sb <= 60.0 + 1e-6 and 250.0 - 1e-6 <= d_p <= 350.0 + 1e-6
+        assert 150.0 - 1e-6 <= d_4 <= 210.0 + 1e-6
+        assert 0.0 < t_p < t_ho < t_sb < spec.time_limit / 2
+        if fourth == "overtaking":
+            assert t_sb < t_4 < spec.time_limit / 2
+        else:
+            assert 0.0 < t_4 < t_ho
+        # the port crosser passes astern of the own ship (relative position at its CPA points aft)
+        ts = spec.targets[2]
+        own = np.array(spec.own_ship.start) + t_p * _vel(0.0, 5.0)
+        rel = np.array(ts.position) + t_p * _vel(ts.course, ts.speed) - own
+        assert rel[0] < 0.0 and rel[1] < 0.0
+    a = generate("crossing", np.random.default_rng(5), jitter=False)
+    assert a.to_dict() == generate("crossing", np.random.default_rng(6), jitter=False).to_dict()
+    with pytest.raises(ValueError, match="fourth"):
+        generate("crossing", np.random.default_rng(0), fourth="abeam")
+
+
+@pytest.mark.parametrize("variant", ["ordered", "simultaneous"])
+def test_crossing_colregs_fraction_changes_behaviours_not_geometry(variant: str) -> None:
+    for seed in range(6):
+        specs = [generate("crossing", np.random.default_rng(seed), variant=variant, colregs_fraction=f)
+                 for f in (0.0, 0.5, 1.0)]
+        geometry = [[(t.name, t.north, t.east, t.course, t.speed) for t in s.targets] for s in specs]
+        assert geometry[0] == geometry[1] == geometry[2]
+        assert [t.behaviour for t in specs[0].targets] == ["constant"] * 4
+        assert [t.behaviour for t in specs[2].targets] == ["give_way"] * 4
+    with pytest.raises(ValueError, match="colregs_fraction"):
+        generate("crossing", np.random.default_rng(0), colregs_fraction=-0.1)
+
+
+def test_ordered_crossing_short_routes_and_other_speeds_still_generate() -> None:
+    for kw in ({"route_length": 1500.0}, {"route_length": 9000.0}, {"own_speed": 2.0}, {"own_speed": 9.0}):
+        spec = generate("crossing", np.random.default_rng(1), **kw)
+        assert _roles(spec) == [int(e) for e in EXPECTED_CROSSING], kw
 
 
 # ----------------------------------------------------------------------------- Imazu
@@ -276,3 +383,15 @@ def test_random_encounters_are_collision_courses() -> None:
     assert counts == {1, 2, 3, 4, 5}
     spec = generate("random", np.random.default_rng(1), n_targets=19)
     assert len(spec.targets) == 19
+
+
+def test_random_encounters_colregs_fraction() -> None:
+    for seed in range(6):
+        base = generate("random", np.random.default_rng(seed))
+        assert all(t.behaviour == "constant" for t in base.targets)  # default 0: today's non-cooperating targets
+        mixed = generate("random", np.random.default_rng(seed), colregs_fraction=1.0)
+        assert all(t.behaviour == "give_way" for t in mixed.targets)
+        strip = [(t.name, t.north, t.east, t.course, t.speed) for t in base.targets]
+        assert strip == [(t.name, t.north, t.east, t.course, t.speed) for t in mixed.targets]  # geometry drawn first
+    with pytest.raises(ValueError, match="colregs_fraction"):
+        generate("random", np.random.default_rng(0), colregs_fraction=2.0)

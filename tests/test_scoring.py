@@ -76,7 +76,9 @@ def test_head_on_starboard_turn_is_compliant():
     rng = np.hypot(*(tr.position[:, 1] - tr.position[:, 0]).T)
     assert e.t_start == 251.0  # range 2500 m exactly at t = 250 s; the gate is strict
     assert e.t_stage3 == tr.time[np.flatnonzero(rng < 1100.0)[0]]
-    assert e.maneuver_start == 301.0  # first sample with |Δχ| = 3° > 2°
+    # Filtered course (10 s centred boxcar of the 3°/s ramp from t = 300 s): 3·(t − 295)²/20 degrees for
+    # t ≤ 305 s, first above 2° at t = 299 s (2.4°; 1.35° at 298 s). The raw course first exceeds 2° at 301 s.
+    assert e.maneuver_start == 299.0
     assert math.degrees(e.max_starboard) == pytest.approx(39.0) and e.max_port == 0.0
     assert e.beta_at_cpa < 0.0  # target on the own port side: port-to-port
     assert e.rule8_score == 1.0 and e.rule_score == 1.0 and e.safety_score == 1.0 and e.score == 1.0
@@ -101,13 +103,14 @@ def test_head_on_standing_on_fails_8_and_14():
 
 
 def test_head_on_late_turn_fails_rule_8_with_hand_timing_score():
-    # Turn at t = 410 s (range 900 m, inside stage 3): detectable from t = 411 s.
+    # Turn at t = 410 s (range 900 m, inside stage 3): the filtered course is detectable from t = 409 s
+    # (as above: the boxcar starts rising 5 s before the raw turn and passes 2° 3.65 s later).
     os_ = ((0.0, 0.0), 0.0, [(410.0, 0.0, 5.0), (13.0, 3.0, 5.0), (1.0, 0.0, 5.0)])
     tr = make_traj(800, os_, HO_TS)
     e = only(score_episode(tr))
     assert e.failed_rules == ("8",)
-    assert e.maneuver_start == 411.0
-    r_start = float(np.hypot(*(tr.position[411, 1] - tr.position[411, 0])))
+    assert e.maneuver_start == 409.0
+    r_start = float(np.hypot(*(tr.position[409, 1] - tr.position[409, 0])))
     assert e.rule8_score == pytest.approx((r_start - 200.0) / (1100.0 - 200.0))
 
 

@@ -157,8 +157,9 @@ def _constant_targets(targets: list[TargetSpec], **kw) -> ScenarioSpec:
 
 
 def test_cpa_of_hand_built_crossing() -> None:
-    # generate("crossing", jitter=False): DCPA 0/0/0/100 m at TCPA 640/720/800/880 s (construction).
-    w = World(generate("crossing", np.random.default_rng(0), jitter=False), np.random.default_rng(0))
+    # generate("crossing", jitter=False, variant="simultaneous"): DCPA 0/0/0/100 m at TCPA 640/720/800/880 s.
+    w = World(generate("crossing", np.random.default_rng(0), jitter=False, variant="simultaneous"),
+              np.random.default_rng(0))
     np.testing.assert_allclose(w.dcpa, [0.0, 0.0, 0.0, 100.0], atol=1e-6)
     np.testing.assert_allclose(w.tcpa, [640.0, 720.0, 800.0, 880.0], atol=1e-9)
     np.testing.assert_allclose(w.ranges, np.hypot(*(w.fleet.position[1:] - w.fleet.position[0]).T))
@@ -306,7 +307,7 @@ def test_rollout_collision_scoring_and_plot(tmp_path) -> None:
 
     import matplotlib.image as mpimg
 
-    spec = generate("crossing", np.random.default_rng(0), jitter=False)
+    spec = generate("crossing", np.random.default_rng(0), jitter=False, variant="simultaneous")
     res = rollout(spec, lambda w: (0.0, 5.0), rng=np.random.default_rng(0))
     # Exact collision course with the head-on target (DCPA 0 at 640 s): hit when 6400 - 10 t < L.
     assert res.outcome == "collision" and res.steps == math.floor((6400.0 - L) / 10.0) + 1

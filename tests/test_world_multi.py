@@ -270,7 +270,7 @@ def test_relative_of_a_target_against_hand_computation() -> None:
 
 # ----------------------------------------------------------------------------- validation
 def test_bad_controlled_commands_and_rows_raise() -> None:
-    spec = _spec([_far("a"), _far("b")])  # n = 3
+    spec = _spec([_far("a"), TargetSpec("b", "viknes830", 500.0, 700.0, 0.0, 2.0)])  # n = 3
     rng = np.random.default_rng(0)
     for bad in ((1,), (), (0, 0), (0, 2, 1), (0, 3), (0, -1), (0, 1.0), (0, True), "0", 0, None):
         with pytest.raises(ValueError, match="controlled"):

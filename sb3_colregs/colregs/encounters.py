@@ -2,9 +2,19 @@
 
 The rule set is the standard one of ``docs/reference/colregs.md`` (Rules 13–15 of the COLREGs, sectors
 after Woerner 2019 and MOOS-IvP ``BHV_AvdColregsV22``): gate on risk, then first match wins among
-overtaking, being overtaken, head-on, crossing give-way, crossing stand-on, else none. It uses both
-the relative bearing β of the target from the own-ship (OS) bow and the contact angle α (bearing of
-the OS from the target (TS) bow), with course and speed over ground.
+overtaking, being overtaken, head-on, crossing give-way, crossing stand-on, then the Rule 14(c) doubt
+band (head-on), else none. It uses both the relative bearing β of the target from the own-ship (OS) bow
+and the contact angle α (bearing of the OS from the target (TS) bow), with course and speed over ground.
+
+Rule 14(c): "When a vessel is in any doubt as to whether such a situation exists she shall assume that
+it does exist and act accordingly." The clear head-on case is |β̃| ≤ θ_HO and |α̃| ≤ θ_HO (12°,
+MOOS-IvP). A target that none of the clear cases claims (e.g. both ships see each other 12°–30° on the
+same bow: a near-reciprocal port-to-port or starboard-to-starboard passing inside the risk gate) but
+with |β̃| ≤ θ_doubt and |α̃| ≤ θ_doubt is classified HEAD_ON. θ_doubt = 30° is the head-on bound of the
+NTNU AutoVerification evaluator (Hagen et al. 2022, ``alpha_critical_14``), the widest evaluator
+head-on band the package cites: a geometry that one published evaluator already calls head-on is one
+the rule tells the navigator to treat as head-on when in doubt. The band never overrides a crossing or
+overtaking role, so the clear cases and the role-swap symmetry are unchanged.
 
 Note on the paper (Chen et al. 2025, Table 2): it assigns "crossing stand-on" to
 112.5° < β < 247.5°. That sector is the OS's stern sector — a target there is overtaking the OS,
@@ -96,6 +106,11 @@ class ColregsConfig:
     theta_ho: float = _deg(12.0)
     """Head-on half-angle θ_HO: |β̃| ≤ θ_HO and |α̃| ≤ θ_HO. 12° is MOOS-IvP BHV_AvdColregsV22;
     values in use elsewhere are 5–6° (TUD_RL/Xu) and 13° (NTNU evaluator). Range (0, 45°]."""
+    theta_ho_doubt: float = _deg(30.0)
+    """Rule 14(c) "in doubt, assume head-on" half-angle θ_doubt: a target that no clear case claims
+    (it would be NONE) with |β̃| ≤ θ_doubt and |α̃| ≤ θ_doubt is HEAD_ON. 30° is the head-on bound of the
+    NTNU AutoVerification evaluator (Hagen et al. 2022, ``alpha_critical_14``). θ_doubt = θ_HO switches
+    the band off. Range [theta_ho, 45°]."""
     abaft_beam: float = _deg(112.5)
     """Sector bound 22.5° abaft the beam (COLREGs Rule 13(b), sternlight arc): the stern sector is
     abaft_beam < angle < 2π − abaft_beam. Range (90°, 180°)."""
@@ -127,14 +142,31 @@ class ColregsConfig:
     """Rule 8(b) "readily apparent" speed reduction as a fraction of the speed at detection (50 %).
     Range (0, 1]."""
     detect_course: float = _deg(2.0)
-    """Minimum detectable course change that marks the start of a manoeuvre (Woerner: 2–4°).
-    Range (0, rule8_course_change)."""
+    """Minimum detectable course change Δχ_md that marks the start of a manoeuvre (Woerner: 2–4°; NTNU
+    AutoVerification ``delta_psi_md`` = 2°), on the filtered course. Range (0, rule8_course_change)."""
     detect_speed: float = 0.2
-    """Minimum detectable speed change (m/s) that marks the start of a manoeuvre. Range > 0."""
+    """Minimum detectable speed change (m/s) that marks the start of a manoeuvre (NTNU AutoVerification
+    ``delta_speed_md`` = 0.2 m/s), on the filtered speed. Range > 0."""
     stand_on_course_tol: float = _deg(2.0)
-    """Rule 17(a)(i) stand-on course tolerance (NTNU: 2°). Range (0, rule8_course_change)."""
+    """Rule 17(a)(i) stand-on course tolerance, on the filtered course (``course_filter_window``): the
+    binary check fails above it, and the continuous Rule-17 course penalty ramps from it (0) to
+    rule8_course_change (full). 2° = Δχ_md: Woerner's stand-on course penalty (Alg. 16, as implemented in
+    NTNU AutoVerification ``penalty_course_change``) is zero below the minimum detectable change and
+    grows from there to the readily-apparent 30°, so a change beyond 2° is the one the sources penalise;
+    below it the give-way ship cannot see a change. Range (0, rule8_course_change)."""
     stand_on_speed_tol: float = 0.2
-    """Rule 17(a)(i) stand-on speed tolerance in m/s (NTNU: 0.2 m/s). Range > 0."""
+    """Rule 17(a)(i) stand-on speed tolerance in m/s, on the filtered speed (NTNU AutoVerification: the
+    stand-on speed penalties start at ``delta_speed_md`` = 0.2 m/s). The continuous penalty ramps from it
+    to rule8_speed_reduction · U0. Range > 0."""
+    course_filter_window: float = 10.0
+    """Width W (s) of the centred moving average applied to the own course and speed over ground before
+    any manoeuvre is measured (give-way start and magnitude, stand-on deviation), so that yaw wobble of a
+    course-keeping ship is not counted as a course change. 10 s ≈ one yaw period of the Viknes 830
+    (Nomoto T = 10.1 s, ``docs/reference/vessels.md``): a boxcar of one period cancels a sinusoid of that
+    period exactly and leaves ≤ 42 % of the amplitude of periods 7–15 s, while a held course change is passed
+    unchanged W/2 = 5 s after it ends (stage 3 → 4 is 900 m: ≥ 45 s even at a 20 m/s closing speed). The
+    NTNU evaluation code smooths COG/SOG the same way (colav-simulator ``vessel_data.py``: Gaussian, σ = 2
+    samples of 1 s). 0 = no filtering. Range [0, 600]."""
     head_on_starboard_min: float = _deg(10.0)
     """Rule 14: the head-on alteration must reach ≥ +10° to starboard (docs/reference/colregs.md). Range (0, 90°]."""
     head_on_port_max: float = _deg(10.0)
@@ -163,6 +195,7 @@ class ColregsConfig:
         pi = math.pi
         rules: list[tuple[str, bool, str]] = [
             ("theta_ho", 0.0 < self.theta_ho <= pi / 4, "(0, π/4]"),
+            ("theta_ho_doubt", self.theta_ho <= self.theta_ho_doubt <= pi / 4, f"[theta_ho={self.theta_ho}, π/4]"),
             ("abaft_beam", pi / 2 < self.abaft_beam < pi, "(π/2, π)"),
             ("d_risk", self.d_risk > 0.0, "(0, inf)"),
             ("r_colregs", self.r_colregs > 0.0, "(0, inf)"),
@@ -180,6 +213,7 @@ class ColregsConfig:
             ("stand_on_course_tol", 0.0 < self.stand_on_course_tol < self.rule8_course_change,
              "(0, rule8_course_change)"),
             ("stand_on_speed_tol", self.stand_on_speed_tol > 0.0, "(0, inf)"),
+            ("course_filter_window", 0.0 <= self.course_filter_window <= 600.0, "[0, 600]"),
             ("head_on_starboard_min", 0.0 < self.head_on_starboard_min <= pi / 2, "(0, π/2]"),
             ("head_on_port_max", 0.0 <= self.head_on_port_max <= pi / 2, "[0, π/2]"),
             ("crossing_fail_alpha_min", -pi <= self.crossing_fail_alpha_min < self.crossing_fail_alpha_max,
@@ -194,7 +228,7 @@ class ColregsConfig:
             if not ok:
                 raise ValueError(f"ColregsConfig.{name}={getattr(self, name)!r} is outside the allowed range {allowed}")
         # Cached constants of the hot path (not fields: excluded from eq/repr, rebuilt by replace()).
-        object.__setattr__(self, "_edges", _sector_edges(self.theta_ho, self.abaft_beam))
+        object.__setattr__(self, "_edges", _sector_edges(self.theta_ho, self.theta_ho_doubt, self.abaft_beam))
         object.__setattr__(self, "_d_risk", np.array(self.d_risk))
         object.__setattr__(self, "_r_colregs", np.array(self.r_colregs))
 
@@ -246,13 +280,15 @@ class ColregsConfig:
 
 # Sector indices of an angle in [0, 2π] from np.searchsorted(edges, angle, side="right"), i.e. the
 # number of edges ≤ angle. Inclusive bounds use nextafter so that every test is "edge ≤ angle":
-# 0: angle == 0 (dead ahead)      1: (0, θ_HO]         2: (θ_HO, abaft)     3: angle == abaft
-# 4: (abaft, 2π − abaft) astern   5: == 2π − abaft     6: (2π − abaft, 2π − θ_HO)   7: [2π − θ_HO, 2π]
-_ASTERN = (4,)
-_HO = (0, 1, 7)
-_STBD = (1, 2)
-_PORT = (6, 7)
-_N_SECTORS = 8
+# 0: angle == 0 (dead ahead)   1: (0, θ_HO]   2: (θ_HO, θ_D]   3: (θ_D, abaft)   4: angle == abaft
+# 5: (abaft, 2π − abaft) astern   6: == 2π − abaft   7: (2π − abaft, 2π − θ_D)   8: [2π − θ_D, 2π − θ_HO)
+# 9: [2π − θ_HO, 2π]. With θ_D = θ_HO sectors 2 and 8 are empty.
+_ASTERN = (5,)
+_HO = (0, 1, 9)
+_DOUBT = (0, 1, 2, 8, 9)  # wrapped |angle| ≤ θ_D (the Rule 14(c) band, clear head-on included)
+_STBD = (1, 2, 3)
+_PORT = (7, 8, 9)
+_N_SECTORS = 10
 # Speed code s = number of edges of [0, 0⁺] ≤ U_TS − U_OS: 0 OS faster, 1 equal, 2 TS faster.
 _SPEED_EDGES = np.array([0.0, math.nextafter(0.0, math.inf)])
 _OS_FASTER, _SPEED_EQ, _TS_FASTER = 0, 1, 2
@@ -262,12 +298,13 @@ _STRIDE_A = 3 * _STRIDE_S
 _STRIDE_B = _N_SECTORS * _STRIDE_A
 
 
-def _sector_edges(theta_ho: float, abaft: float) -> np.ndarray:
+def _sector_edges(theta_ho: float, theta_doubt: float, abaft: float) -> np.ndarray:
     two_pi = 2.0 * math.pi
     inf = math.inf
     return np.array([
-        math.nextafter(0.0, inf), math.nextafter(theta_ho, inf), abaft, math.nextafter(abaft, inf),
-        two_pi - abaft, math.nextafter(two_pi - abaft, inf), two_pi - theta_ho,
+        math.nextafter(0.0, inf), math.nextafter(theta_ho, inf), math.nextafter(theta_doubt, inf), abaft,
+        math.nextafter(abaft, inf), two_pi - abaft, math.nextafter(two_pi - abaft, inf), two_pi - theta_doubt,
+        two_pi - theta_ho,
     ])
 
 
@@ -287,6 +324,8 @@ def _role_table() -> np.ndarray:
                     code = Encounter.CROSSING_GIVE_WAY
                 elif b in _PORT and a in _STBD:
                     code = Encounter.CROSSING_STAND_ON
+                elif b in _DOUBT and a in _DOUBT:
+                    code = Encounter.HEAD_ON  # Rule 14(c): in doubt, assume head-on (after the clear cases)
                 else:
                     code = Encounter.NONE
                 table[b * _STRIDE_B + a * _STRIDE_A + s * _STRIDE_S + 1] = int(code)  # gate closed (+0) stays NONE
@@ -416,7 +455,8 @@ def classify(
     3. HEAD_ON: |β̃| ≤ θ_HO and |α̃| ≤ θ_HO (Rule 14);
     4. CROSSING_GIVE_WAY: 0° < β < 112.5° and 247.5° < α < 360° (Rules 15, 16);
     5. CROSSING_STAND_ON: 247.5° < β < 360° and 0° < α < 112.5° (Rules 15, 17);
-    6. otherwise NONE (e.g. safe starboard-to-starboard passings, diverging tracks).
+    6. HEAD_ON by Rule 14(c) ("in doubt, assume head-on"): |β̃| ≤ θ_doubt and |α̃| ≤ θ_doubt (30°);
+    7. otherwise NONE (e.g. starboard-to-starboard passings wider than θ_doubt, diverging tracks).
 
     β and α use course over ground (the direction of motion), speeds are over ground. The paper's
     Table 2 puts crossing stand-on at 112.5° < β < 247.5°, which is the stern sector (being

@@ -9,7 +9,9 @@ entry/exit hysteresis).
 State machine per target (vectorised over targets):
 
 - **armed, no role** → **latched** when :func:`~sb3_colregs.colregs.encounters.classify` returns a
-  role (closing, DCPA < d_risk, range < r_colregs). The latched role never changes while latched.
+  role (closing, DCPA < d_risk, range < r_colregs; the Rule 14(c) head-on band included, since it is part of
+  the classification table both :class:`RoleTracker` and :func:`latch_intervals` read). The latched role
+  never changes while latched.
 - **latched** → **cleared** when the target is past and clear: TCPA ≤ 0 and range >
   ``clear_factor``·R_min_eff (R_min plus the size margin of the pair), or when it is beyond the re-arm
   range (it left the encounter zone).

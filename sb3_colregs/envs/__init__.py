@@ -6,7 +6,12 @@ builds scenarios next to the env.
 """
 
 from sb3_colregs.envs.graph_features import edge_features
-from sb3_colregs.envs.metrics import EpisodeMetrics, episode_metrics, pooled_compliance_rate
+from sb3_colregs.envs.metrics import (
+    EpisodeMetrics,
+    episode_metrics,
+    pooled_compliance_rate,
+    pooled_compliance_score,
+)
 from sb3_colregs.envs.nav import ColregsNavEnv, NavConfig
 from sb3_colregs.envs.observation import ObservationBuilder
 from sb3_colregs.envs.reward import RewardConfig
@@ -29,4 +34,5 @@ __all__ = [
     "episode_metrics",
     "generate",
     "pooled_compliance_rate",
+    "pooled_compliance_score",
 ]

@@ -12,14 +12,16 @@ Definitions (all SI; the evaluation harness converts to km / nm / 10⁻³ rad/m 
   the whole approach would be ≈ 0 for every controller; restricted to the last two minutes before CPA it measures
   the passing distance the controller had set up, which is what the paper's "minimum DCPA" compares. The
   realised minimum range is the ground truth next to it; ``docs/reference/colregs.md`` asks to keep the two apart.
-* ``energy_mj`` from the world's energy meter; ``compliance_rate`` and the per-encounter results from
-  :func:`sb3_colregs.colregs.score_episode`.
+* ``energy_mj`` from the world's energy meter; ``compliance_rate`` (binary: compliant / encounters),
+  ``compliance_score`` (continuous: mean per-encounter score in [0, 1]) and the per-encounter results from
+  :func:`sb3_colregs.colregs.score_episode` (``docs/reference/colregs.md``, "Compliance scoring").
 
 The env reports them as an :class:`EpisodeMetrics` turned into a dict (``info["episode_metrics"]``, same keys
 as :meth:`EpisodeMetrics.to_dict`). Over several episodes the COLREGs compliance rate has one definition,
 :func:`pooled_compliance_rate`: compliant encounters / encounters, pooled over all episodes (an episode with
 five encounters weighs five times one with a single encounter; episodes without encounters do not count).
-Every consumer (evaluation tables, the reward-weight study, the curriculum, the plots) uses it.
+Every consumer (evaluation tables, the reward-weight study, the curriculum, the plots) uses it. The continuous
+compliance score is pooled the same way, :func:`pooled_compliance_score`: Σ encounter scores / Σ encounters.
 """
 
 from __future__ import annotations
@@ -53,13 +55,15 @@ class EpisodeMetrics:
     :param min_range_m: realised minimum range to any target, m (None without targets).
     :param min_range_per_target_m: realised minimum range per target, m.
     :param min_dcpa_m: minimum imminent predicted DCPA per target, m.
-    :param compliance: the :class:`~sb3_colregs.colregs.EpisodeScore` as a dict (per-encounter results).
+    :param compliance: the :class:`~sb3_colregs.colregs.EpisodeCompliance` as a dict (per-encounter results).
     :param compliance_rate: compliant / encounters of this episode (None without encounters).
     :param n_encounters: encounters with a COLREGs role.
     :param out_of_area: the own ship left the chart (set by the env).
     :param scenario: scenario name (set by the env).
     :param episode_return: undiscounted return (set by the env).
     :param n_replans: route replans after the initial plan (set by the env).
+    :param compliance_score: mean continuous encounter score of this episode in [0, 1] (None without
+        encounters); appended after the older fields so that their keys keep their order.
     """
 
     success: bool
@@ -80,6 +84,7 @@ class EpisodeMetrics:
     scenario: str = ""
     episode_return: float = 0.0
     n_replans: int = 0
+    compliance_score: float | None = None
 
     @property
     def n_compliant(self) -> int:
@@ -130,6 +135,44 @@ def pooled_compliance_rate(episodes: Iterable[EpisodeMetrics | Mapping[str, Any]
         n_ok += ok
         n_enc += enc
     return n_ok / n_enc if n_enc else None
+
+
+def _score_sum(ep: EpisodeMetrics | Mapping[str, Any]) -> tuple[float, int] | None:
+    """(Σ encounter scores, n_encounters) of one episode, or None when it has encounters but no score (a record
+    written before the score existed)."""
+    if isinstance(ep, EpisodeMetrics):
+        n_enc, score = int(ep.n_encounters), ep.compliance_score
+    else:
+        n_enc = int(ep.get("n_encounters") or 0)
+        score = ep.get("compliance_score")
+        if score is None:
+            score = (ep.get("compliance") or {}).get("mean_score")
+    if n_enc == 0:
+        return 0.0, 0
+    if score is None:
+        return None
+    return float(score) * n_enc, n_enc
+
+
+def pooled_compliance_score(episodes: Iterable[EpisodeMetrics | Mapping[str, Any]]) -> float | None:
+    """The continuous COLREGs compliance score of several episodes: Σ encounter scores / Σ encounters.
+
+    Pooled like :func:`pooled_compliance_rate` (each encounter weighs the same, episodes without encounters do
+    not count); an episode's Σ is its mean score × its encounters. Episodes that have encounters but no score
+    (records written before the score existed) are left out of both sums.
+
+    :param episodes: :class:`EpisodeMetrics`, their dicts (``info["episode_metrics"]``) or flat evaluation
+        records (with ``compliance_score`` and ``n_encounters``).
+    :return: the score in [0, 1], or None when no episode had a scored encounter.
+    """
+    total = 0.0
+    n_enc = 0
+    for ep in episodes:
+        part = _score_sum(ep)
+        if part is not None:
+            total += part[0]
+            n_enc += part[1]
+    return total / n_enc if n_enc else None
 
 
 def path_length_and_curvature(position: np.ndarray) -> tuple[float, float]:
@@ -211,4 +254,5 @@ def episode_metrics(
         scenario=str(scenario),
         episode_return=float(episode_return),
         n_replans=int(n_replans),
+        compliance_score=compliance.mean_score,
     )

@@ -4,14 +4,18 @@ An *episode record* is the flat dict that :func:`sb3_colregs.evaluation.runner.r
 ``episodes.jsonl`` stores one per line): ``controller``, ``seed``, ``episode``, ``success``, ``collision``,
 ``grounding``, ``timeout``, ``path_length_m``, ``mean_abs_curvature_rad_per_m``, ``energy_mj``,
 ``min_range_m``, ``min_dcpa_m`` (the smallest over the targets), ``n_encounters``, ``n_compliant``,
-``decision_ms_mean``, ``decision_ms_p95``, ``n_calls`` (and ``case`` for Imazu runs). Records with
-``status == "error"`` (a crashed episode) are counted in ``n_failed`` and left out of every metric.
+``compliance_score`` (mean continuous encounter score), ``fail_<rule>`` (encounters failing each rule of
+:data:`~sb3_colregs.colregs.scoring.RULES`), ``decision_ms_mean``, ``decision_ms_p95``, ``n_calls`` (and
+``case`` for Imazu runs). Records with ``status == "error"`` (a crashed episode) are counted in ``n_failed``
+and left out of every metric.
 
 Per seed (all the seed's finished episodes):
 
 ==============================  ==========================================================================
 ``success_rate_pct``            100 × mean(success)
 ``compliance_rate_pct``         100 × Σ n_compliant / Σ n_encounters (pooled encounters; None without any)
+``compliance_score_pct``        100 × Σ encounter scores / Σ n_encounters (continuous, pooled alike)
+``failures_<rule>``             Σ encounters failing the rule (8, 13–17, safety) over the episodes
 ``collision_rate_pct``          100 × mean(collision); likewise ``grounding_rate_pct``, ``timeout_rate_pct``
 ``path_length_km``              mean path length of the *successful* episodes, km (None without success)
 ``curvature_1e-3_rad_per_m``    mean |curvature| of the successful episodes, 10⁻³ rad/m
@@ -23,7 +27,9 @@ Per seed (all the seed's finished episodes):
 ==============================  ==========================================================================
 
 Over seeds: the mean and the sample standard deviation (ddof = 1) of the per-seed values that exist (None
-with fewer than two); ``per_seed`` keeps the per-seed values in seed order.
+with fewer than two); ``per_seed`` keeps the per-seed values in seed order. Per controller also the totals
+over all its finished episodes: ``n_encounters``, ``n_compliant`` and ``rule_failures`` ({rule: encounters
+failing it}).
 """
 
 from __future__ import annotations
@@ -32,13 +38,15 @@ import math
 from collections.abc import Iterable, Sequence
 from typing import Any
 
-from sb3_colregs.envs.metrics import pooled_compliance_rate
+from sb3_colregs.colregs.scoring import RULES
+from sb3_colregs.envs.metrics import pooled_compliance_rate, pooled_compliance_score
 from sb3_colregs.units import NM
 
 #: Aggregate metrics in table order: key, label.
 METRICS: tuple[tuple[str, str], ...] = (
     ("success_rate_pct", "Task success rate (%)"),
     ("compliance_rate_pct", "COLREGs compliance rate (%)"),
+    ("compliance_score_pct", "COLREGs compliance score (%, continuous)"),
     ("collision_rate_pct", "Collision rate (%)"),
     ("grounding_rate_pct", "Grounding rate (%)"),
     ("timeout_rate_pct", "Timeout rate (%)"),
@@ -49,6 +57,8 @@ METRICS: tuple[tuple[str, str], ...] = (
     ("min_range_m", "Average minimum range (m)"),
     ("decision_ms", "Average decision time (ms)"),
     ("decision_ms_p95", "Decision time p95 (ms)"),
+    *((f"failures_{rule}", f"Rule {rule} failures (encounters per seed)" if rule != "safety"
+       else "Safety-domain failures (encounters per seed)") for rule in RULES),
 )
 
 
@@ -64,6 +74,29 @@ def _mean(values: Iterable[Any]) -> float | None:
 def finished(records: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
     """The records of episodes that ran to the end (no ``status == "error"``)."""
     return [r for r in records if r.get("status", "ok") != "error"]
+
+
+def rule_failures(record: dict[str, Any]) -> dict[str, int] | None:
+    """Encounters of one episode record failing each rule: the ``fail_<rule>`` fields, else counted from the
+    record's ``encounters`` list; None for a record that has neither (and has encounters).
+
+    :param record: a finished episode record.
+    :return: ``{rule: count}`` for every rule of :data:`RULES`, or None.
+    """
+    if all(f"fail_{rule}" in record for rule in RULES):
+        return {rule: int(record[f"fail_{rule}"] or 0) for rule in RULES}
+    encounters = record.get("encounters")
+    if encounters is None:
+        return dict.fromkeys(RULES, 0) if not record.get("n_encounters") else None
+    return {rule: sum(rule in (e.get("failed_rules") or ()) for e in encounters) for rule in RULES}
+
+
+def _failure_totals(eps: Sequence[dict[str, Any]]) -> dict[str, int | None]:
+    """Σ rule failures over episodes; a rule's total is None if any episode's counts are unknown."""
+    counts = [rule_failures(r) for r in eps]
+    if any(c is None for c in counts):
+        return dict.fromkeys(RULES, None)
+    return {rule: sum(c[rule] for c in counts if c is not None) for rule in RULES}
 
 
 def seed_metrics(records: Sequence[dict[str, Any]]) -> dict[str, float | None]:
@@ -83,6 +116,10 @@ def seed_metrics(records: Sequence[dict[str, Any]]) -> dict[str, float | None]:
         out[key] = 100.0 * sum(bool(r.get(field, False)) for r in eps) / n
     rate = pooled_compliance_rate(eps)
     out["compliance_rate_pct"] = None if rate is None else 100.0 * rate
+    score = pooled_compliance_score(eps)
+    out["compliance_score_pct"] = None if score is None else 100.0 * score
+    for rule, total in _failure_totals(eps).items():
+        out[f"failures_{rule}"] = None if total is None else float(total)
     won = [r for r in eps if r.get("success")]
     length = _mean(r.get("path_length_m") for r in won)
     out["path_length_km"] = None if length is None else length / 1000.0
@@ -117,8 +154,9 @@ def aggregate(records: Iterable[dict[str, Any]]) -> dict[str, dict[str, Any]]:
     """Per controller: the per-seed metrics and their mean ± std over seeds.
 
     :param records: episode records of any controllers and seeds (crashed ones included).
-    :return: ``{controller: {"seeds": [...], "n_episodes": int, "n_failed": int, "metrics": {metric: mean_std}}}``,
-        controllers and seeds in order of first appearance.
+    :return: ``{controller: {"seeds": [...], "n_episodes": int, "n_failed": int, "metrics": {metric: mean_std},
+        "n_encounters": int, "n_compliant": int, "rule_failures": {rule: int or None}}}``, controllers and seeds in
+        order of first appearance.
     """
     by_ctrl: dict[str, dict[Any, list[dict[str, Any]]]] = {}
     failed: dict[str, int] = {}
@@ -129,11 +167,15 @@ def aggregate(records: Iterable[dict[str, Any]]) -> dict[str, dict[str, Any]]:
     out: dict[str, dict[str, Any]] = {}
     for ctrl, seeds in by_ctrl.items():
         per_seed = [seed_metrics(eps) for eps in seeds.values()]
+        eps = finished(r for rs in seeds.values() for r in rs)
         out[ctrl] = {
             "seeds": list(seeds),
             "n_episodes": int(sum(m["n_episodes"] or 0 for m in per_seed)),
             "n_failed": failed[ctrl],
             "metrics": {k: mean_std([m[k] for m in per_seed]) for k, _ in METRICS},
+            "n_encounters": sum(int(r.get("n_encounters") or 0) for r in eps),
+            "n_compliant": sum(int(r.get("n_compliant") or 0) for r in eps),
+            "rule_failures": _failure_totals(eps),
         }
     return out
 
@@ -142,7 +184,8 @@ def per_case(records: Iterable[dict[str, Any]]) -> dict[str, dict[int, dict[str,
     """Imazu per-case summary per controller, pooled over seeds and episodes.
 
     :param records: episode records with a ``case`` field.
-    :return: ``{controller: {case: {"n", "success_rate_pct", "compliance_rate_pct", "min_range_m"}}}``.
+    :return: ``{controller: {case: {"n", "success_rate_pct", "compliance_rate_pct", "compliance_score_pct",
+        "min_range_m"}}}``.
     """
     groups: dict[str, dict[int, list[dict[str, Any]]]] = {}
     for r in finished(records):
@@ -155,5 +198,6 @@ def per_case(records: Iterable[dict[str, Any]]) -> dict[str, dict[int, dict[str,
         for case in sorted(cases):
             m = seed_metrics(cases[case])
             out[ctrl][case] = {"n": len(cases[case]), "success_rate_pct": m["success_rate_pct"],
-                               "compliance_rate_pct": m["compliance_rate_pct"], "min_range_m": m["min_range_m"]}
+                               "compliance_rate_pct": m["compliance_rate_pct"],
+                               "compliance_score_pct": m["compliance_score_pct"], "min_range_m": m["min_range_m"]}
     return out

@@ -1,4 +1,5 @@
-"""Evaluation plots (matplotlib, Agg): sample trajectories side by side and a bar chart of the main metrics."""
+"""Evaluation plots (matplotlib, Agg): sample trajectories side by side and a bar chart of the main metrics (the
+binary compliance rate and the continuous compliance score side by side, and the per-rule failure totals)."""
 
 from __future__ import annotations
 
@@ -7,11 +8,12 @@ from typing import Any
 
 import numpy as np
 
+from sb3_colregs.colregs.scoring import RULES
 from sb3_colregs.evaluation.aggregate import METRICS
 
-#: Metrics of the bar chart.
-BAR_METRICS: tuple[str, ...] = ("success_rate_pct", "compliance_rate_pct", "collision_rate_pct", "min_dcpa_nm",
-                                "path_length_km", "decision_ms")
+#: Metrics of the bar chart (one panel each; a last panel shows the per-rule failure totals).
+BAR_METRICS: tuple[str, ...] = ("success_rate_pct", "compliance_rate_pct", "compliance_score_pct",
+                                "collision_rate_pct", "min_dcpa_nm", "path_length_km", "decision_ms")
 
 
 def _pyplot() -> Any:
@@ -80,7 +82,8 @@ def plot_trajectories(samples: dict[str, dict[tuple[Any, ...], dict[str, Any]]],
 
 
 def plot_metrics(summary: dict[str, Any], path: str | Path) -> Path | None:
-    """Bar chart of :data:`BAR_METRICS` per controller, error bars = std over seeds.
+    """Bar chart of :data:`BAR_METRICS` per controller (error bars = std over seeds), and grouped bars of the
+    encounters failing each rule per controller (totals over the finished episodes).
 
     :param summary: :func:`~sb3_colregs.evaluation.aggregate.aggregate` output.
     :param path: PNG to write.
@@ -91,7 +94,8 @@ def plot_metrics(summary: dict[str, Any], path: str | Path) -> Path | None:
     plt = _pyplot()
     labels = dict(METRICS)
     ctrls = list(summary)
-    fig, axes = plt.subplots(2, 3, figsize=(12, 6.5))
+    n_cols = (len(BAR_METRICS) + 2) // 2  # the metric panels plus the failures panel, on two rows
+    fig, axes = plt.subplots(2, n_cols, figsize=(4.0 * n_cols, 6.5))
     cmap = plt.get_cmap("tab10")
     for ax, key in zip(axes.ravel(), BAR_METRICS):
         means = [summary[c]["metrics"][key]["mean"] for c in ctrls]
@@ -103,6 +107,19 @@ def plot_metrics(summary: dict[str, Any], path: str | Path) -> Path | None:
         ax.set_xticks(x, ctrls)
         ax.set_title(labels[key], fontsize=9)
         ax.grid(True, axis="y", alpha=0.3)
+    ax = axes.ravel()[len(BAR_METRICS)]
+    x = np.arange(len(RULES))
+    width = 0.8 / max(1, len(ctrls))
+    for i, c in enumerate(ctrls):
+        fails = summary[c].get("rule_failures") or {}
+        ax.bar(x + (i - (len(ctrls) - 1) / 2) * width, [np.nan if fails.get(r) is None else fails[r] for r in RULES],
+               width, color=cmap(i % 10), label=c)
+    ax.set_xticks(x, RULES)
+    ax.set_title("Encounters failing each rule (totals)", fontsize=9)
+    ax.legend(fontsize=7)
+    ax.grid(True, axis="y", alpha=0.3)
+    for ax in axes.ravel()[len(BAR_METRICS) + 1:]:
+        ax.set_axis_off()
     fig.tight_layout()
     path = Path(path)
     fig.savefig(path, dpi=100)

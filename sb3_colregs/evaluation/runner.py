@@ -22,7 +22,12 @@ from typing import Any
 
 import numpy as np
 
+from sb3_colregs.colregs.scoring import RULES
 from sb3_colregs.control.base import Controller
+
+#: Per-encounter fields copied into an episode record (the full results stay in ``info["episode_metrics"]``).
+_ENCOUNTER_KEYS = ("target", "role", "compliant", "failed_rules", "score", "rule_scores", "head_on_doubt",
+                   "overridden_by")
 
 
 def episode_seed(seed: int, episode: int, case: int | None = None) -> int:
@@ -97,6 +102,7 @@ def run_episode(env: Any, controller: Controller, reset_seed: int, max_steps: in
     ms = 1e3 * np.asarray(times)
     dcpa = [v for v in (m.get("min_dcpa_m") or []) if v is not None]
     comp = m.get("compliance") or {}
+    encounters = comp.get("encounters", [])
     record = {
         "scenario": m.get("scenario"),
         "success": bool(m["success"]),
@@ -113,10 +119,11 @@ def run_episode(env: Any, controller: Controller, reset_seed: int, max_steps: in
         "min_range_per_target_m": jsonable(m.get("min_range_per_target_m", [])),
         "min_dcpa_per_target_m": jsonable(m.get("min_dcpa_m", [])),
         "compliance_rate": _num(m.get("compliance_rate")),
+        "compliance_score": _num(m.get("compliance_score", comp.get("mean_score"))),
         "n_encounters": int(m.get("n_encounters") or 0),
         "n_compliant": int(comp.get("n_compliant") or 0),
-        "encounters": jsonable([{k: e.get(k) for k in ("target", "role", "compliant", "failed_rules")}
-                                for e in comp.get("encounters", [])]),
+        **{f"fail_{rule}": sum(rule in (e.get("failed_rules") or ()) for e in encounters) for rule in RULES},
+        "encounters": jsonable([{k: e.get(k) for k in _ENCOUNTER_KEYS} for e in encounters]),
         "episode_return": _num(m.get("episode_return")),
         "n_replans": m.get("n_replans"),
         "steps": len(times),

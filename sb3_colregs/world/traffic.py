@@ -10,12 +10,19 @@ Behaviours (vectorised over the targets of each kind):
 - ``"waypoints"``: lookahead line-of-sight guidance (Fossen 2011, ch. 12) along the route from the
   start position through the waypoints, then hold the course of the last leg. A waypoint is reached
   inside ``acceptance_radius`` or when passed along the leg.
-- ``"give_way"``: a simple COLREGs-abiding target. Its role towards the own ship comes from
-  :func:`sb3_colregs.colregs.classify` with the target as "own" ship and the OS as "target"; when it
-  is the give-way vessel (head-on, crossing with the OS on its starboard side, or overtaking) it
-  alters course to starboard by ``turn`` (default 30°, Rule 8's readily apparent alteration) and
-  holds that course until past and clear (opening, TCPA <= 0, and range > ``clear_range``), then
-  resumes its base course (or its route, if it has waypoints).
+- ``"give_way"``: a simple COLREGs-abiding target. Its role towards the own ship (row 0) is latched by
+  one :class:`sb3_colregs.colregs.RoleTracker` per target, with the target as "own" ship and the OS as its
+  target: the role is fixed when the classification first gives one inside r_colregs and kept until the
+  two ships are past and clear (Rule 13(d): a later change of bearing, e.g. an overtaken ship that drifts
+  into the crossing sector near the CPA, does not change the duty). While the latched role is a give-way
+  role (head-on, crossing with the OS on its starboard side, overtaking) the target alters course by
+  ``turn`` (default 30°, Rule 8's readily apparent alteration) at the step of latching and holds that
+  course until past and clear (the tracker has released the role, the ships are opening, TCPA <= 0, and
+  the range exceeds ``clear_range``), then resumes its base course (or its route, if it has waypoints).
+  The alteration is to starboard (Rules 14 and 15), except when overtaking a ship that lies on its own
+  starboard bow: then it turns to port, away from her (Rule 13 leaves the side open, and a starboard turn
+  would cut across the bow of the ship being overtaken). While the latched role is a stand-on role
+  (Rule 17) it holds the course it had at latching and its speed, even where its route would turn.
 - ``"erratic"``: course and speed set-points change at random times (exponential intervals of mean
   ``mean_interval``) by uniform amounts (at most ±``course_change`` and ±``speed_change`` about the
   base speed), and the commanded values move towards them at bounded rates (``turn_rate``,
@@ -36,7 +43,7 @@ from typing import Any
 
 import numpy as np
 
-from sb3_colregs.colregs import ColregsConfig, Encounter, classify
+from sb3_colregs.colregs import ColregsConfig, Encounter, RoleTracker, is_give_way, is_stand_on
 from sb3_colregs.units import wrap_to_pi
 from sb3_colregs.world.dynamics import VesselBatch
 
@@ -64,7 +71,6 @@ _RANGES: dict[str, tuple[float, float, bool]] = {
     "turn_rate": (0.0, math.inf, False),
     "accel": (0.0, math.inf, False),
 }
-_GIVE_WAY_CODES = (int(Encounter.HEAD_ON), int(Encounter.CROSSING_GIVE_WAY), int(Encounter.OVERTAKING_GIVE_WAY))
 
 
 @dataclass(frozen=True)
@@ -273,8 +279,21 @@ class Traffic:
             else:
                 self._routes[kind] = None
         gw = self._idx["give_way"]
+        cfg = self.colregs_config
+        own_length = np.array([fleet.params[0].length])
+        # One latch per give-way target, from its own point of view (it is the "own" ship, row 0 its target).
+        self._trackers = [RoleTracker(1, cfg, own_length=params[i].length, ts_length=own_length) for i in gw]
+        #: (g,) int8 latched Encounter code of each give-way target towards the own ship.
+        self.roles = np.zeros(gw.size, dtype=np.int8)
+        #: (g,) bool, True while the target is altering course for the own ship.
         self.avoiding = np.zeros(gw.size, dtype=bool)
         self.avoid_course = np.zeros(gw.size)
+        self.hold_course = np.zeros(gw.size)
+        # Beyond the re-arm range a tracker update only confirms "armed, no role" (the tracker's docstring),
+        # so a target whose last update was already out there is not updated again: the step stays cheap
+        # while nothing is near. The margin keeps the skip on the safe side of the tracker's own test.
+        self._r_skip = cfg.r_colregs * (1.0 + cfg.latch_hysteresis) * (1.0 + 1e-6)
+        self._far = np.ones(gw.size, dtype=bool)  # last update beyond _r_skip (a fresh tracker is in that state)
         self._turn = np.array([self.specs[i].get("turn", math.radians(30.0)) for i in gw])
         self._clear = np.array([self.specs[i].get("clear_range", self.colregs_config.d_risk) for i in gw])
         er = self._idx["erratic"]
@@ -346,21 +365,40 @@ class Traffic:
             sel, route = rt
             local = np.searchsorted(gw, sel)
             base[local] = route.course(pos[self.rows[sel]], base[local])
-        cfg = self.colregs_config
         gw_rows = self.rows[gw]
         rel = pos[0] - pos[gw_rows]  # OS relative to each target
         rng_ = np.hypot(rel[:, 0], rel[:, 1])
+        sog = fleet.sog
+        far = rng_ > self._r_skip
+        for j in np.flatnonzero(~(far & self._far)):
+            row = int(gw_rows[j])
+            role = int(self._trackers[j].update(pos[row], cog[row], sog[row], pos[:1], cog[:1], sog[:1])[0])
+            if role != self.roles[j] and role != Encounter.NONE:
+                # A new latch (a latched role never changes into another one: it is released first). Act on it
+                # now, from the course the target had: the alteration is relative to that, not to the OS.
+                if is_give_way(role):
+                    self.avoiding[j] = True
+                    self.avoid_course[j] = float(wrap_to_pi(base[j] + self._turn_side(row, role, pos, cog)
+                                                            * self._turn[j]))
+                else:
+                    self.hold_course[j] = base[j]
+            self.roles[j] = role
+        self._far = far
         vn, ve = fleet.vel_north, fleet.vel_east
         closing = rel[:, 0] * (vn[0] - vn[gw_rows]) + rel[:, 1] * (ve[0] - ve[gw_rows]) < 0.0  # TCPA > 0
-        # past and clear: opening and beyond clear_range
-        self.avoiding &= closing | (rng_ <= self._clear)
-        for j in np.flatnonzero(~self.avoiding & (rng_ < cfg.r_colregs)):
-            row = int(gw_rows[j])
-            code = int(classify(pos[row], cog[row], fleet.sog[row], pos[:1], cog[:1], fleet.sog[:1], cfg)[0])
-            if code in _GIVE_WAY_CODES:
-                self.avoiding[j] = True
-                self.avoid_course[j] = float(wrap_to_pi(base[j] + self._turn[j]))
-        return np.where(self.avoiding, self.avoid_course, base)
+        # Past and clear: the latch has been released (Rule 13(d)), the ships are opening and beyond clear_range.
+        self.avoiding &= (self.roles != Encounter.NONE) | closing | (rng_ <= self._clear)
+        standing = is_stand_on(self.roles) & ~self.avoiding
+        return np.where(self.avoiding, self.avoid_course, np.where(standing, self.hold_course, base))
+
+    @staticmethod
+    def _turn_side(row: int, role: int, pos: np.ndarray, cog: np.ndarray) -> float:
+        """+1 (starboard) or −1 (port): the direction of the alteration of the give-way target at fleet ``row``."""
+        if role != Encounter.OVERTAKING_GIVE_WAY:
+            return 1.0  # Rules 14 and 15: alter to starboard
+        d = pos[0] - pos[row]
+        beta = wrap_to_pi(math.atan2(d[1], d[0]) - cog[row])  # bearing of the OS from the target's bow
+        return -1.0 if beta > 0.0 else 1.0  # away from the ship being overtaken
 
     def _erratic(self, t: float, dt: float) -> tuple[np.ndarray, np.ndarray]:
         er = self._idx["erratic"]

@@ -1,4 +1,4 @@
-# The paper's 5-ship crossing without jitter, hand-computed (equals generate("crossing", rng, jitter=False)).
+# The paper's 5-ship crossing without jitter, hand-computed (equals generate("crossing", rng, jitter=False, variant="simultaneous")).
 # Own ship northbound at 5 m/s from (1000, 5000) to (9000, 5000); mid-route time T_mid = 800 s.
 # Each target is back-propagated from its CPA: p0 = d_cpa * n - v_rel * t_cpa.
 name: crossing
