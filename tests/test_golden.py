@@ -1,7 +1,10 @@
 """Golden regression: behaviour recorded on the code before the architecture step must not change.
 
-``tests/golden/golden.json`` was written by ``tests/golden/record.py`` on the pre-refactor commit (3205e6e). Every
-comparison is exact: the observation digests (SHA-256 of every array of every observation), the checkpoints'
+``tests/golden/golden.json`` is written by ``tests/golden/record.py``. It was first recorded on the pre-refactor commit
+(3205e6e) and the architecture step reproduced it bit for bit; it was re-recorded once since, on e46ba7c, when the
+behaviour changed on purpose (the ordered 5-ship crossing, the dynamic traffic mix, give-way traffic that latches
+roles, the Rule 14(c) band and the new scoring). Re-record only for such a documented change. Every comparison is
+exact: the observation digests (SHA-256 of every array of every observation), the checkpoints'
 float32 actions, and the complete ``info["episode_metrics"]``, the return and a digest of the trajectory of
 each episode. By default the suite runs ORCA on all six pinned episodes, each checkpoint on two and DWA on one
 (DWA costs ~35 s an episode); ``SB3_COLREGS_GOLDEN=full`` runs all 24 (about 6 minutes on 2 cores), as does
