@@ -9,7 +9,17 @@ Everything is validated before any training starts (arguments, the hyperparamete
 model construction). Results land in ``<log-folder>/<algo>/<env-id>_<n>/``: ``config.yml`` (the resolved
 configuration and versions), ``monitor/`` (episode CSVs), ``progress.csv``, ``evaluations.npz`` and
 ``best_model.zip`` (EvalCallback), ``checkpoints/`` and the final ``<env-id>.zip``, whose path is printed.
-An exception or Ctrl-C during training saves ``interrupted.zip`` first, so finished work is never lost.
+An exception or Ctrl-C during training saves ``interrupted.zip`` first, so finished work is never lost; the first
+Ctrl-C or SIGTERM during training stops at the end of the current rollout, a second one at once.
+
+Resuming: ``--save-replay-buffer`` writes a resume bundle ``<name>.resume`` next to every checkpoint,
+``interrupted.zip`` and the final zip (replay buffer with its priorities, demonstrations, curriculum state,
+random states, the envs' current episodes). ``--resume RUN_DIR_OR_ZIP`` continues that run (a run folder: its
+latest bundle): the step counter, the schedules, the replay buffer and the curriculum phase go on where they were
+and only the remaining steps of ``--n-timesteps`` are trained, into a new run folder that records
+``resumed_from``. The run's own options are used; flags given with ``--resume`` may change the budget, logging,
+evaluation, saving and the device (``sb3_colregs.training.RESUME_FREE_FIELDS``), any other flag must repeat the
+run's value. ``--load`` stays what it was: a new run (step 0, empty buffer) from a zip's weights.
 
 This module only turns the command line into a :class:`sb3_colregs.training.TrainConfig`; the recipe is
 :func:`sb3_colregs.training.train`.
@@ -25,7 +35,17 @@ from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
-from sb3_colregs.training import ALGOS, ENCODERS, VEC_ENVS, SetupError, TrainConfig, TrainConfigError, train
+from sb3_colregs.training import (
+    ALGOS,
+    ENCODERS,
+    RESUME_FREE_FIELDS,
+    VEC_ENVS,
+    SetupError,
+    TrainConfig,
+    TrainConfigError,
+    find_resume_point,
+    train,
+)
 
 #: Flag of each TrainConfig field, for the messages of TrainConfigError (the rest is ``--<field-with-dashes>``).
 FLAGS: dict[str, str] = {
@@ -34,6 +54,8 @@ FLAGS: dict[str, str] = {
     "prioritized_replay": "--no-per",
     "no_per": "--no-per",
 }
+#: TrainConfig field of each argparse destination that is not the field's own name.
+_FIELD_OF_DEST = {"env": "env_id", "no_per": "prioritized_replay"}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -55,7 +77,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--curriculum", action="store_true", help="paper Table 4 curriculum (starts at 'static')")
     p.add_argument("--curriculum-start", type=int, default=1,
                    help="curriculum phase to start in (1 = static, 2 = dynamic), e.g. after --load")
-    p.add_argument("--load", default=None, help="start from this checkpoint (.zip of the same --algo)")
+    p.add_argument("--load", default=None,
+                   help="start a new run from this checkpoint's weights (.zip of the same --algo; step 0, empty "
+                        "replay buffer)")
+    p.add_argument("--resume", default=None, metavar="RUN_DIR_OR_ZIP",
+                   help="continue a run saved with --save-replay-buffer: a checkpoint zip or a run folder (its "
+                        "latest resume bundle); the run's options are reused")
+    p.add_argument("--save-replay-buffer", action="store_true",
+                   help="write a resume bundle (replay buffer, priorities, curriculum, random states) next to every "
+                        "checkpoint, interrupted.zip and the final zip, for --resume")
     p.add_argument("--demo-episodes", type=int, default=0,
                    help="seed the replay buffer with N noisy route-following episodes (tesac only; off by default)")
     p.add_argument("--bc-alpha", type=float, default=None,
@@ -93,20 +123,51 @@ def parse_args(argv: Sequence[str] | None = None) -> TrainConfig:
             env_kwargs = json.loads(args.env_kwargs)
         except json.JSONDecodeError as exc:
             p.error(f"--env-kwargs is not JSON: {exc}")
+    values: dict[str, Any] = dict(
+        algo=args.algo, env_id=args.env, preset=args.preset, encoder=args.encoder, seed=args.seed,
+        n_timesteps=args.n_timesteps, n_envs=args.n_envs, vec_env=args.vec_env, log_folder=Path(args.log_folder),
+        hyperparams=args.hyperparams, eval_freq=args.eval_freq, eval_episodes=args.eval_episodes,
+        save_freq=args.save_freq, curriculum=args.curriculum, curriculum_start=args.curriculum_start,
+        load=args.load, demo_episodes=args.demo_episodes, bc_alpha=args.bc_alpha,
+        critic_warmup=args.critic_warmup, bc_steps=args.bc_steps, prioritized_replay=not args.no_per,
+        learning_starts=args.learning_starts, buffer_size=args.buffer_size, device=args.device,
+        threads=args.threads, env_kwargs=env_kwargs, progress=args.progress, verbose=args.verbose,
+        save_replay_buffer=args.save_replay_buffer, resume=args.resume,
+    )
+    if args.resume is not None:
+        values = _resumed_values(p, argv, values)
     try:
-        return TrainConfig(
-            algo=args.algo, env_id=args.env, preset=args.preset, encoder=args.encoder, seed=args.seed,
-            n_timesteps=args.n_timesteps, n_envs=args.n_envs, vec_env=args.vec_env, log_folder=Path(args.log_folder),
-            hyperparams=args.hyperparams, eval_freq=args.eval_freq, eval_episodes=args.eval_episodes,
-            save_freq=args.save_freq, curriculum=args.curriculum, curriculum_start=args.curriculum_start,
-            load=args.load, demo_episodes=args.demo_episodes, bc_alpha=args.bc_alpha,
-            critic_warmup=args.critic_warmup, bc_steps=args.bc_steps, prioritized_replay=not args.no_per,
-            learning_starts=args.learning_starts, buffer_size=args.buffer_size, device=args.device,
-            threads=args.threads, env_kwargs=env_kwargs, progress=args.progress, verbose=args.verbose,
-        )
+        return TrainConfig(**values)
     except TrainConfigError as exc:
         p.error(exc.render(FLAGS))
         raise  # p.error exits; this keeps type checkers from seeing a path without a return value
+
+
+def _resumed_values(p: argparse.ArgumentParser, argv: Sequence[str] | None, values: dict[str, Any]) -> dict[str, Any]:
+    """The resumed run's own options with the flags given on this command line; argparse errors for flags that
+    contradict it (outside ``RESUME_FREE_FIELDS``) and for a missing or unusable bundle."""
+    if values["load"] is not None:
+        p.error("--resume and --load exclude each other: --load starts a new run from a checkpoint's weights, "
+                "--resume continues the run that saved it")
+    try:
+        point = find_resume_point(values["resume"])
+    except SetupError as exc:
+        p.error(f"--resume: {exc}")
+    # Which flags were given: the same parser with every default suppressed leaves only those in the namespace.
+    given_parser = build_parser()
+    for action in given_parser._actions:  # set_defaults(SUPPRESS) would not do: argparse converts string defaults
+        action.default = argparse.SUPPRESS
+    given = {_FIELD_OF_DEST.get(dest, dest) for dest in vars(given_parser.parse_args(argv))}
+    recorded = point.config
+    for name in sorted(given - set(RESUME_FREE_FIELDS)):
+        if json.loads(json.dumps(values[name], default=str)) != json.loads(json.dumps(recorded.get(name))):
+            if name == "prioritized_replay":  # only --no-per can be given, so the run used PER
+                p.error("--resume: --no-per differs from the run being resumed, which used prioritized replay")
+            p.error(f"--resume: {FLAGS[name]} {values[name]!r} differs from the run being resumed "
+                    f"({recorded.get(name)!r}); leave it out to continue with the run's own")
+    # The bundle found, not the folder: a checkpoint written meanwhile does not change what is resumed.
+    return {**recorded, **{name: values[name] for name in given if name in RESUME_FREE_FIELDS},
+            "resume": point.bundle}
 
 
 def main(argv: Sequence[str] | None = None) -> Path:

@@ -229,7 +229,7 @@ def test_duplicate_seeds_and_unbuildable_env_fail_fast(tmp_path: Path, monkeypat
     assert "distinct" in capsys.readouterr().err
     # Passes argument checks but the generator rejects it: caught by the env reset before any training.
     bad_env = _argv(tmp_path)
-    bad_env[bad_env.index("--env-kwargs") + 1] = json.dumps({"scenario_kwargs": {"route_length": 100.0}})
+    bad_env[bad_env.index("--env-kwargs") + 1] = json.dumps({"scenario_kwargs": {"route_length": -5.0}})
     with pytest.raises(SystemExit, match="could not create"):
         tune.main(bad_env)
     assert calls == [] and not (tmp_path / "study.db").exists()

@@ -10,6 +10,10 @@ Phases (Table 4), each advancing automatically when its criterion holds on an ev
 Advancing calls ``env_method("set_scenario", name)`` on the training and the evaluation VecEnvs, so it works
 with ``DummyVecEnv`` and ``SubprocVecEnv`` alike; every evaluation and every switch is logged
 (``curriculum/*`` keys in the SB3 logger, and a line on stdout with ``verbose >= 1``).
+
+A resumed run continues the curriculum: :meth:`CurriculumCallback.state_dict` (current phase, evaluation history)
+goes into the resume bundle and :meth:`CurriculumCallback.load_state_dict` puts it back before training starts;
+the new run folder's ``curriculum.jsonl`` then starts with the history it inherited.
 """
 
 from __future__ import annotations
@@ -156,6 +160,9 @@ class CurriculumCallback(BaseCallback):
     def _init_callback(self) -> None:
         if self.log_path is not None:
             self.log_path.mkdir(parents=True, exist_ok=True)
+            log = self.log_path / "curriculum.jsonl"
+            if self.history and not log.exists():  # a resumed curriculum: its folder holds the whole history
+                log.write_text("".join(json.dumps(record) + "\n" for record in self.history), encoding="utf-8")
         self._switch(self.phase_index)
 
     def _switch(self, index: int) -> None:
@@ -191,3 +198,21 @@ class CurriculumCallback(BaseCallback):
     def state_dict(self) -> dict[str, Any]:
         """JSON-able state (current phase and the evaluation history)."""
         return {"phase_index": self.phase_index, "phases": [asdict(p) for p in self.phases], "history": self.history}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Continue from a :meth:`state_dict`: its phase and history (call before training starts).
+
+        :param state: a :meth:`state_dict` of a callback with the same phases.
+        :raises ValueError: the state's phases are not this callback's.
+        """
+        phases = [asdict(p) for p in self.phases]
+        # Through JSON, as a bundle may have stored it: tuples and lists then compare equal.
+        if json.loads(json.dumps(state["phases"])) != json.loads(json.dumps(phases)):
+            names = [p["name"] for p in state["phases"]]
+            raise ValueError(f"curriculum state is for the phases {names}, this curriculum has "
+                             f"{[p.name for p in self.phases]}")
+        index = int(state["phase_index"])
+        if not 0 <= index < len(self.phases):
+            raise ValueError(f"curriculum state phase_index {index} is outside 0..{len(self.phases) - 1}")
+        self.phase_index = index
+        self.history = [dict(record) for record in state["history"]]

@@ -3,6 +3,10 @@
 A :class:`TrainConfig` is validated when it is built, so a run that starts has options that fit together and a
 hyperparameter file that has an entry for its env; what can only be checked by building things (the preset, the
 env, the model) is checked by :func:`sb3_colregs.training.train` before it trains anything.
+
+A resumed run (``resume``, :mod:`sb3_colregs.training.resume`) is the same configuration with a few fields that may
+change, :data:`RESUME_FREE_FIELDS` (the budget, logging, saving, the device); every other field must equal the
+resumed run's, because the checkpoint and its replay buffer were made with it.
 """
 
 from __future__ import annotations
@@ -19,7 +23,7 @@ import gymnasium as gym
 import sb3_colregs  # registers the Colregs* envs the registry check looks for
 from sb3_colregs.training.hyperparams import default_hyperparams_path, load_hyperparams
 
-__all__ = ["ALGOS", "CURRICULUM_ENVS", "ENCODERS", "VEC_ENVS", "TrainConfig", "TrainConfigError"]
+__all__ = ["ALGOS", "CURRICULUM_ENVS", "ENCODERS", "RESUME_FREE_FIELDS", "VEC_ENVS", "TrainConfig", "TrainConfigError"]
 
 ALGOS = ("tesac", "sac")
 ENCODERS = ("transformer", "lstm", "gru", "mlp", "nognn")
@@ -30,7 +34,12 @@ CURRICULUM_ENVS = ("ColregsStatic-v0", "ColregsNav-v0")
 _INT_FIELDS = ("seed", "eval_freq", "eval_episodes", "save_freq", "curriculum_start", "demo_episodes",
                "critic_warmup", "bc_steps", "threads", "verbose")
 _OPTIONAL_INT_FIELDS = ("n_timesteps", "n_envs", "learning_starts", "buffer_size")
-_BOOL_FIELDS = ("curriculum", "prioritized_replay", "progress")
+_BOOL_FIELDS = ("curriculum", "prioritized_replay", "progress", "save_replay_buffer")
+#: Fields a resumed run may set differently from the run it continues: the total budget, how the envs run, where and
+#: how often it logs, evaluates and saves, the device. The model's hyperparameters come from the checkpoint
+#: (``hyperparams`` only resolves the budget's default), ``load`` belongs to the start of the first run.
+RESUME_FREE_FIELDS = ("n_timesteps", "vec_env", "log_folder", "hyperparams", "eval_freq", "eval_episodes",
+                      "save_freq", "save_replay_buffer", "device", "threads", "progress", "verbose", "load", "resume")
 # The rule "no PER for plain SAC" is about prioritized_replay=False, which the CLI spells --no-per.
 _LIBRARY_NAMES = {"no_per": "TrainConfig.prioritized_replay=False"}
 
@@ -92,7 +101,8 @@ class TrainConfig:
     :param save_freq: checkpoint every this many env steps (0 = never).
     :param curriculum: the paper's Table 4 curriculum (``env_id`` in :data:`CURRICULUM_ENVS`).
     :param curriculum_start: curriculum phase to start in (1 = static, 2 = dynamic), e.g. after ``load``.
-    :param load: start from this checkpoint (a ``.zip`` of the same algorithm).
+    :param load: start from this checkpoint (a ``.zip`` of the same algorithm): its weights and hyperparameters, a
+        new step counter and an empty replay buffer.
     :param demo_episodes: seed the replay buffer with this many noisy route-following episodes (TE-SAC only).
     :param bc_alpha: TD3+BC-style actor regulariser towards the demonstrations (needs ``demo_episodes``).
     :param critic_warmup: critic-only SAC steps on the demonstrations after ``bc_steps`` (needs ``demo_episodes``).
@@ -107,6 +117,13 @@ class TrainConfig:
     :param env_kwargs: ``gymnasium.make`` kwargs (JSON-able: they are written to ``config.yml``).
     :param progress: show a rich progress bar.
     :param verbose: SB3 verbosity.
+    :param save_replay_buffer: write a resume bundle next to every checkpoint, ``interrupted.zip`` and the final
+        zip (:mod:`sb3_colregs.training.resume`): replay buffer with its priorities, demonstrations, curriculum
+        state, random states, the envs' episode records.
+    :param resume: continue the run of this checkpoint zip, resume bundle or run folder (its latest bundle):
+        step counter, schedules, replay buffer, curriculum phase and env episodes go on where they were, and
+        ``learn`` trains ``n_timesteps`` minus the steps done. Every field but :data:`RESUME_FREE_FIELDS` must
+        equal the resumed run's (:func:`sb3_colregs.training.resume.resume_config` builds such a config).
     :raises TrainConfigError: (a ``ValueError``) naming the first field whose rule does not hold.
     """
 
@@ -138,15 +155,22 @@ class TrainConfig:
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     progress: bool = False
     verbose: int = 1
+    save_replay_buffer: bool = False
+    resume: Path | None = None
 
     def __post_init__(self) -> None:
         # Paths may come as strings; frozen, so normalise through object.__setattr__.
-        for name in ("log_folder", "hyperparams", "load"):
+        for name in ("log_folder", "hyperparams", "load", "resume"):
             value = getattr(self, name)
             if value is not None:
                 object.__setattr__(self, name, Path(value))
         self._check_types()
         self._check_rules()
+
+    def to_dict(self) -> dict[str, Any]:
+        """:return: the fields as JSON-able values (paths as strings); ``TrainConfig(**d)`` rebuilds the config."""
+        return {name: (str(value) if isinstance(value, Path) else value)
+                for name, value in ((f, getattr(self, f)) for f in self.__dataclass_fields__)}
 
     @property
     def hyperparams_path(self) -> Path:
@@ -232,6 +256,12 @@ class TrainConfig:
                                        n=len(PAPER_PHASES), value=self.curriculum_start)
         if self.load is not None and not self.load.is_file():
             raise TrainConfigError("load", "{load}: file {path} does not exist", path=self.load)
+        if self.resume is not None and not self.resume.exists():
+            raise TrainConfigError("resume", "{resume}: {path} does not exist (a checkpoint zip, its .resume bundle "
+                                   "or a run folder)", path=self.resume)
+        if self.resume is not None and self.load is not None:
+            raise TrainConfigError("resume", "{resume} and {load} exclude each other: {load} starts a new run from a "
+                                   "checkpoint's weights, {resume} continues the run that saved it")
         try:
             load_hyperparams(self.hyperparams_path, self.env_id)
         except ValueError as exc:

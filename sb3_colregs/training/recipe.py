@@ -8,8 +8,15 @@ model) before the first step is trained, so a bad option fails without a half-tr
 The run folder ``<log_folder>/<algo>/<env_id>_<n>/`` receives ``config.yml`` (the resolved configuration and the
 package versions), ``monitor/`` (episode CSVs), ``progress.csv``, ``evaluations.npz`` and ``best_model.zip``
 (EvalCallback), ``checkpoints/``, ``curriculum.jsonl`` (with the curriculum), the final ``<env_id>.zip`` and
-``summary.json``. An exception or Ctrl-C during training saves ``interrupted.zip`` first, so finished work is
-never lost.
+``summary.json``. An exception, Ctrl-C or SIGTERM during training saves ``interrupted.zip`` first, so finished work
+is never lost; during ``learn`` the first Ctrl-C or SIGTERM stops at the end of the current rollout
+(:class:`~sb3_colregs.training.safe_save.InterruptGuard`), a second one at once.
+
+With ``save_replay_buffer`` every checkpoint, ``interrupted.zip`` (after a stop at a rollout start) and the final
+zip get a resume bundle ``<name>.resume`` next to them; ``resume`` continues a run from one
+(:mod:`sb3_colregs.training.resume`): same step counter, schedules, replay buffer, curriculum phase and env
+episodes, ``learn`` for the remaining steps only, into a new run folder whose ``config.yml`` and ``summary.json``
+say ``resumed_from``. Demonstrations, cloning and warm-up are part of the first run and are not repeated.
 """
 
 from __future__ import annotations
@@ -18,7 +25,7 @@ import json
 import shutil
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -29,6 +36,15 @@ import yaml
 from sb3_colregs.training.config import TrainConfig
 from sb3_colregs.training.errors import SetupError
 from sb3_colregs.training.hyperparams import ResolvedModel, load_hyperparams, resolve_model_kwargs
+from sb3_colregs.training.resume import (
+    BundleWriter,
+    ResumePoint,
+    config_differences,
+    config_record,
+    find_resume_point,
+    load_state,
+    restore_run_state,
+)
 from sb3_colregs.training.run_folder import next_run_dir, versions
 from sb3_colregs.training.vec_env import CURRICULUM_SEED_OFFSET, DEMO_SEED_OFFSET, EVAL_SEED_OFFSET, build_vec_env
 
@@ -43,12 +59,14 @@ class TrainResult:
     :param model_path: the final model, ``<run_dir>/<env_id>.zip``.
     :param timesteps: env steps the model has been trained for.
     :param training_time_s: wall time of ``learn``, s.
+    :param resumed_from: the resume bundle the run continued, None for a run from scratch or ``load``.
     """
 
     run_dir: Path
     model_path: Path
     timesteps: int
     training_time_s: float
+    resumed_from: Path | None = None
 
 
 def resolve_model(config: TrainConfig) -> ResolvedModel:
@@ -79,14 +97,14 @@ def train(config: TrainConfig, *, command: str | None = None) -> TrainResult:
     :param config: the run's configuration.
     :param command: the command line that started the run, recorded in ``config.yml`` (None for library calls).
     :return: the :class:`TrainResult`.
-    :raises SetupError: when the preset, the hyperparameters, the env or the checkpoint cannot be used; raised
-        before anything is trained.
+    :raises SetupError: when the preset, the hyperparameters, the env, the checkpoint or the resume bundle cannot
+        be used (or the bundle's run was configured differently); raised before anything is trained.
     """
     import torch
     from stable_baselines3.common.callbacks import CallbackList
     from stable_baselines3.common.logger import configure
 
-    from sb3_colregs.training.safe_save import atomic_save, sigterm_as_interrupt
+    from sb3_colregs.training.safe_save import InterruptGuard, atomic_save
 
     if config.threads:
         torch.set_num_threads(config.threads)
@@ -94,6 +112,10 @@ def train(config: TrainConfig, *, command: str | None = None) -> TrainResult:
         resolved = resolve_model(config)
     except ValueError as exc:
         raise SetupError(str(exc)) from exc
+    point = None
+    if config.resume is not None:
+        point = find_resume_point(config.resume)
+        _check_resume(config, resolved, point)
     env_kwargs = _env_kwargs(config)
     try:
         run_dir = next_run_dir(config.log_folder / config.algo, config.env_id)
@@ -101,18 +123,34 @@ def train(config: TrainConfig, *, command: str | None = None) -> TrainResult:
         raise SetupError(f"log folder {str(config.log_folder)!r}: cannot create the run folder: {exc}") from exc
     flatten = config.algo == "sac"
     to_close: list[Any] = []
+    writer = None
     try:
         try:
+            # Resumable envs record their episodes (for a bundle) and can replay one (for a resume); their
+            # SubprocVecEnv workers leave Ctrl-C to this process, which stops at a consistent point.
             env = build_vec_env(config.env_id, resolved.n_envs, config.seed, env_kwargs, str(run_dir / "monitor"),
-                                flatten, config.vec_env)
+                                flatten, config.vec_env, resumable=True)
             to_close.append(env)
             eval_env = build_vec_env(config.env_id, 1, config.seed + EVAL_SEED_OFFSET, env_kwargs, None, flatten,
-                                     "dummy")
+                                     "dummy", resumable=True)
             to_close.append(eval_env)
         except Exception as exc:
             raise SetupError(f"could not create {config.env_id} with {env_kwargs}: {exc}") from exc
         (run_dir / "monitor").mkdir(exist_ok=True)
-        model = _build_model(config, resolved, env)
+        model = _build_model(config, resolved, env, point)
+        if config.save_replay_buffer:
+            writer = BundleWriter(config_record(config, resolved.n_timesteps, resolved.n_envs), run_dir, {}, {},
+                                  resumed_from=None if point is None else point.bundle)
+        callbacks = _callbacks(config, run_dir, resolved.n_envs, eval_env, env_kwargs, to_close,
+                               on_save=None if writer is None else writer.write)
+        named = _stateful(callbacks)
+        run_envs = {"train": env, **{role: cb.eval_env for role, cb in named.items()}}
+        if writer is not None:
+            writer.envs.update(run_envs)
+            writer.callbacks.update(named)
+        if point is not None:
+            # Last before training: the random states it sets must not be drawn from by anything built after.
+            restore_run_state(model, load_state(point), point, run_envs, named, callbacks)
     except BaseException:
         _close(to_close)
         shutil.rmtree(run_dir, ignore_errors=True)  # created by this call: a run that never started leaves nothing
@@ -122,26 +160,53 @@ def train(config: TrainConfig, *, command: str | None = None) -> TrainResult:
         start = time.perf_counter()
         # Everything from here on is work worth keeping: demonstrations, cloning and critic warm-up included.
         # Ctrl-C, SIGTERM or a crash saves the model reached so far, atomically, before the error goes on.
-        with sigterm_as_interrupt():
+        with InterruptGuard() as guard:
             try:
-                demo_stats = _seed_with_demonstrations(model, config, env_kwargs)
-                record = _run_record(config, resolved, env_kwargs, demo_stats, command)
+                # A resumed run's buffer already holds its demonstrations, and cloning and warm-up are done.
+                demo_stats = None if point is not None else _seed_with_demonstrations(model, config, env_kwargs)
+                record = _run_record(config, resolved, env_kwargs, demo_stats, command, point)
                 (run_dir / "config.yml").write_text(yaml.safe_dump(record, sort_keys=False), encoding="utf-8")
-                callbacks = _callbacks(config, run_dir, resolved.n_envs, eval_env, env_kwargs, to_close)
-                # A loaded model restarts its step counter: learning_starts refills the (empty) replay buffer.
-                model.learn(resolved.n_timesteps, callback=CallbackList(callbacks), progress_bar=config.progress)
+                # Without resume the step counter restarts (also after --load: learning_starts refills the empty
+                # replay buffer); a resumed run continues it, and with it the schedules, for the steps left.
+                model.learn(resolved.n_timesteps - (0 if point is None else int(model.num_timesteps)),
+                            callback=CallbackList([*callbacks, guard.callback()]), progress_bar=config.progress,
+                            reset_num_timesteps=point is None)
             except BaseException:
+                guard.deferring = False  # a second signal now stops at once (the saves below are atomic)
                 saved = atomic_save(model, run_dir / "interrupted.zip")
-                print(f"training stopped; model saved to {saved}", file=sys.stderr)
+                message = f"training stopped; model saved to {saved}"
+                if writer is not None and guard.stopped_cleanly:
+                    message += f", resume bundle to {writer.write(model, saved)}"
+                print(message, file=sys.stderr)
                 raise
         elapsed = time.perf_counter() - start
+        final = atomic_save(model, run_dir / f"{config.env_id}.zip")
+        if writer is not None:
+            writer.write(model, final)  # before the envs close: their episode records go into the bundle
     finally:
         _close(to_close)
-    final = atomic_save(model, run_dir / f"{config.env_id}.zip")
-    summary = {"training_time_s": elapsed, "timesteps": int(model.num_timesteps), "model": str(final)}
+    summary: dict[str, Any] = {"training_time_s": elapsed, "timesteps": int(model.num_timesteps),
+                               "model": str(final)}
+    if point is not None:
+        summary["resumed_from"] = str(point.bundle)
+        summary["resumed_at_timesteps"] = point.num_timesteps
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2), encoding="utf-8")
     return TrainResult(run_dir=run_dir, model_path=final, timesteps=int(model.num_timesteps),
-                       training_time_s=elapsed)
+                       training_time_s=elapsed, resumed_from=None if point is None else point.bundle)
+
+
+def _check_resume(config: TrainConfig, resolved: ResolvedModel, point: ResumePoint) -> None:
+    """SetupError unless ``config`` continues the run of ``point``: same fields (but the free ones), steps left."""
+    diffs = config_differences(replace(config, n_envs=resolved.n_envs), point.config)
+    if diffs:
+        listed = "; ".join(f"TrainConfig.{name} is {given!r}, the run had {recorded!r}"
+                           for name, given, recorded in diffs)
+        raise SetupError(f"resume {point.bundle}: this configuration does not continue that run: {listed} "
+                         "(resume_config(path) gives the run's own configuration)")
+    if resolved.n_timesteps <= point.num_timesteps:
+        raise SetupError(f"resume {point.bundle}: the checkpoint is at step {point.num_timesteps} of "
+                         f"n_timesteps {resolved.n_timesteps}: nothing left to train (a larger n_timesteps extends "
+                         "the run)")
 
 
 def _env_kwargs(config: TrainConfig) -> dict[str, Any]:
@@ -154,21 +219,27 @@ def _env_kwargs(config: TrainConfig) -> dict[str, Any]:
     return env_kwargs
 
 
-def _build_model(config: TrainConfig, resolved: ResolvedModel, env: Any) -> Any:
-    """A new TESAC / SAC model, or the checkpoint ``config.load`` attached to ``env``."""
+def _build_model(config: TrainConfig, resolved: ResolvedModel, env: Any, point: ResumePoint | None = None) -> Any:
+    """A new TESAC / SAC model, the checkpoint ``config.load``, or the resume point's checkpoint, attached to
+    ``env``."""
     from stable_baselines3 import SAC
 
     from sb3_colregs.tesac import TESAC
 
     algo_cls = TESAC if config.algo == "tesac" else SAC
     kwargs = resolved.model_kwargs
-    if config.load is not None:
+    if config.load is not None or point is not None:
+        path = point.checkpoint if point is not None else config.load
+        flag = "--resume" if point is not None else "--load"
+        # Architecture and hyperparameters come from the checkpoint. --load: the replay buffer starts empty.
+        # --resume: the buffer comes from the bundle (a one-slot one is built meanwhile, not a full-size one) and
+        # the envs are not reset: they are replayed to the checkpoint's state, which its saved observation shows.
+        extra = ({"buffer_size": 1, "force_reset": False} if point is not None
+                 else {"buffer_size": kwargs.get("buffer_size", 300_000)})
         try:
-            # Architecture and hyperparameters come from the checkpoint; the replay buffer starts empty.
-            return algo_cls.load(config.load, env=env, device=config.device, verbose=config.verbose,
-                                 buffer_size=kwargs.get("buffer_size", 300_000))
+            return algo_cls.load(path, env=env, device=config.device, verbose=config.verbose, **extra)
         except Exception as exc:  # a truncated or corrupt zip fails deep inside SB3 (AssertionError, Unpickling...)
-            raise SetupError(f"--load {str(config.load)!r}: not a readable {config.algo} checkpoint: "
+            raise SetupError(f"{flag} {str(path)!r}: not a readable {config.algo} checkpoint: "
                              f"{type(exc).__name__}: {exc}") from exc
     try:
         return algo_cls(resolved.policy, env, seed=config.seed, device=config.device, verbose=config.verbose,
@@ -209,8 +280,11 @@ def _run_record(
     env_kwargs: dict[str, Any],
     demo_stats: dict[str, Any] | None,
     command: str | None,
+    point: ResumePoint | None = None,
 ) -> dict[str, Any]:
     """The content of ``config.yml`` (only YAML-safe values: classes in the model kwargs become their repr)."""
+    resumed = None if point is None else {"bundle": str(point.bundle), "checkpoint": str(point.checkpoint),
+                                          "run_dir": point.meta["run_dir"], "timesteps": point.num_timesteps}
     return {
         "command": command,
         "algo": config.algo,
@@ -224,6 +298,8 @@ def _run_record(
         "curriculum": config.curriculum,
         "curriculum_start": config.curriculum_start,
         "load": None if config.load is None else str(config.load),
+        "resumed_from": resumed,
+        "save_replay_buffer": config.save_replay_buffer,
         "demo_episodes": config.demo_episodes,
         "bc_steps": config.bc_steps,
         "critic_warmup": config.critic_warmup,
@@ -243,8 +319,12 @@ def _callbacks(
     eval_env: Any,
     env_kwargs: dict[str, Any],
     to_close: list[Any],
+    on_save: Any = None,
 ) -> list[Any]:
-    """Checkpoint, evaluation and curriculum callbacks; frequencies are per env step, SB3 counts VecEnv steps."""
+    """Checkpoint, evaluation and curriculum callbacks; frequencies are per env step, SB3 counts VecEnv steps.
+
+    :param on_save: called with the model and the path after each checkpoint (the resume bundle's writer).
+    """
     from stable_baselines3.common.callbacks import EvalCallback
 
     from sb3_colregs.tesac.callbacks import PAPER_PHASES, CurriculumCallback
@@ -253,7 +333,7 @@ def _callbacks(
     callbacks: list[Any] = []
     if config.save_freq:
         callbacks.append(AtomicCheckpointCallback(max(config.save_freq // n_envs, 1), run_dir / "checkpoints",
-                                                  name_prefix=config.algo))
+                                                  name_prefix=config.algo, on_save=on_save))
     if config.eval_freq:
         # best_model.zip through SaveBestModel: EvalCallback's own save would overwrite it in place.
         callbacks.append(EvalCallback(eval_env, n_eval_episodes=config.eval_episodes,
@@ -262,13 +342,28 @@ def _callbacks(
                                       verbose=config.verbose))
     if config.curriculum:
         cur_eval = build_vec_env(config.env_id, 1, config.seed + CURRICULUM_SEED_OFFSET, env_kwargs, None,
-                                 config.algo == "sac", "dummy")
+                                 config.algo == "sac", "dummy", resumable=True)
         to_close.append(cur_eval)
         cur_freq = max((config.eval_freq or 10_000) // n_envs, 1)
         callbacks.append(CurriculumCallback(cur_eval, PAPER_PHASES[config.curriculum_start - 1:], eval_freq=cur_freq,
                                             n_eval_episodes=config.eval_episodes, log_path=run_dir,
                                             verbose=config.verbose))
     return callbacks
+
+
+def _stateful(callbacks: list[Any]) -> dict[str, Any]:
+    """The callbacks whose state a resume bundle keeps, by role: ``"eval"`` and ``"curriculum"``."""
+    from stable_baselines3.common.callbacks import EvalCallback
+
+    from sb3_colregs.tesac.callbacks import CurriculumCallback
+
+    named: dict[str, Any] = {}
+    for cb in callbacks:
+        if isinstance(cb, EvalCallback):
+            named["eval"] = cb
+        elif isinstance(cb, CurriculumCallback):
+            named["curriculum"] = cb
+    return named
 
 
 def _close(envs: list[Any]) -> None:
