@@ -409,10 +409,13 @@ class ColregsNavEnv(gym.Env):
 def _checked_action(action: np.ndarray) -> np.ndarray:
     """The action as float64 clipped to [-1, 1]; a wrong type or shape or a non-finite value raises ``ValueError``."""
     raw = np.asarray(action)
-    # Real numbers only: numpy would silently read "0.5" as 0.5, True as 1.0 and drop an imaginary part.
-    if raw.dtype.kind not in "fiu":
+    # Real numbers only: numpy would silently read "0.5" as 0.5, True as 1.0 and drop an imaginary part; a sequence
+    # that mixes bools with numbers becomes a number array, so the items of anything but an array are checked too.
+    if raw.dtype.kind not in "fiu" or (not isinstance(action, np.ndarray) and any(
+            isinstance(x, (bool, np.bool_)) for x in np.asarray(action, dtype=object).ravel().tolist())):
         raise ValueError(f"action must be real numbers (float or int), got dtype {raw.dtype} ({action!r})")
-    a = raw.astype(np.float64)
+    with np.errstate(over="ignore"):  # a longdouble beyond float64 becomes inf, refused below
+        a = raw.astype(np.float64)
     if a.shape != (2,):
         raise ValueError(f"action must have shape (2,), got {a.shape}")
     if not np.all(np.isfinite(a)):

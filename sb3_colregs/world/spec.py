@@ -38,15 +38,18 @@ of ``speed_mps`` or ``speed_kn`` (1 kn = 1852/3600 m/s); the uniform current by 
 
 Loading validates the whole file before any object is built and raises ``ValueError`` naming the
 field path, e.g. ``targets[2].speed_kn: must be >= 0, got -3``: unknown keys, wrong types, NaN/inf,
-negative speeds, unknown vessel classes or behaviours, an own-ship start or goal (or a target start)
-outside the area or on land. The dataclasses run the same checks on their SI fields when built in
-code, so a :class:`ScenarioSpec` that exists is a valid one.
+negative speeds, speeds above the vessel class's top speed ``U_max`` (a ``speed`` behaviour parameter
+too), unknown vessel classes or behaviours, an own-ship start or goal (or a target start) outside the
+area or on land. The dataclasses run the same checks on their SI fields when built in code, so a
+:class:`ScenarioSpec` that exists is a valid one. Saving a spec read from a file and loading it again
+gives an equal spec, bit for bit (``tests/test_properties_scenarios.py``).
 """
 
 from __future__ import annotations
 
 import json
 import math
+import reprlib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -80,13 +83,35 @@ def known_vessel_classes() -> tuple[str, ...]:
 
 
 # ----------------------------------------------------------------------------- scalar checks
+_REPR = reprlib.Repr()
+_REPR.maxlevel, _REPR.maxlist, _REPR.maxtuple, _REPR.maxdict = 3, 8, 8, 8
+_REPR.maxstring, _REPR.maxlong, _REPR.maxother = 80, 80, 80
+
+
+def _show(value: Any) -> str:
+    """A short repr for error messages: long strings, lists and digit runs are cut, and a value whose repr
+    itself fails (an int of more than ``sys.get_int_max_str_digits()`` digits) is shown by its type."""
+    try:
+        return _REPR.repr(value)
+    except Exception:  # an error message must never raise
+        return f"<{type(value).__name__}>"
+
+
+def _digits(value: int) -> str:
+    """'400 digits', or an estimate where Python refuses to print the int."""
+    try:
+        return f"{len(str(value))} digits"
+    except ValueError:  # more than sys.get_int_max_str_digits() digits
+        return f"about {int(abs(value).bit_length() * math.log10(2.0)) + 1} digits"
+
+
 def _finite(path: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ValueError(f"{path}: must be a number, got {value!r} ({type(value).__name__})")
+        raise ValueError(f"{path}: must be a number, got {_show(value)} ({type(value).__name__})")
     try:
         value = float(value)
     except OverflowError:  # a huge int (YAML reads 400 digits as an int) does not fit a float
-        raise ValueError(f"{path}: must be a finite number, got an integer of {len(str(value))} digits") from None
+        raise ValueError(f"{path}: must be a finite number, got an integer of {_digits(value)}") from None
     if not math.isfinite(value):
         raise ValueError(f"{path}: must be finite, got {value}")
     return value
@@ -108,13 +133,13 @@ def _positive(path: str, value: Any) -> float:
 
 def _point(path: str, value: Any) -> Point:
     if isinstance(value, (str, bytes, Mapping)) or not isinstance(value, (Sequence, np.ndarray)) or len(value) != 2:
-        raise ValueError(f"{path}: must be a pair [north, east], got {value!r}")
+        raise ValueError(f"{path}: must be a pair [north, east], got {_show(value)}")
     return (_finite(f"{path}[0]", value[0]), _finite(f"{path}[1]", value[1]))
 
 
 def _points(path: str, value: Any, min_len: int) -> list[Point]:
     if isinstance(value, (str, bytes, Mapping)) or not isinstance(value, (Sequence, np.ndarray)):
-        raise ValueError(f"{path}: must be a list of [north, east] pairs, got {value!r}")
+        raise ValueError(f"{path}: must be a list of [north, east] pairs, got {_show(value)}")
     if len(value) < min_len:
         raise ValueError(f"{path}: needs at least {min_len} points, got {len(value)}")
     return [_point(f"{path}[{i}]", p) for i, p in enumerate(value)]
@@ -122,23 +147,23 @@ def _points(path: str, value: Any, min_len: int) -> list[Point]:
 
 def _name(path: str, value: Any) -> str:
     if not isinstance(value, str) or not value.strip():
-        raise ValueError(f"{path}: must be a non-empty string, got {value!r}")
+        raise ValueError(f"{path}: must be a non-empty string, got {_show(value)}")
     return value
 
 
 def _choice(path: str, value: Any, allowed: Sequence[str]) -> str:
     if not isinstance(value, str) or value not in allowed:
-        raise ValueError(f"{path}: must be one of {list(allowed)}, got {value!r}")
+        raise ValueError(f"{path}: must be one of {list(allowed)}, got {_show(value)}")
     return value
 
 
 def _params(path: str, value: Any) -> dict[str, float]:
     if not isinstance(value, Mapping):
-        raise ValueError(f"{path}: must be a mapping of name -> number, got {value!r}")
+        raise ValueError(f"{path}: must be a mapping of name -> number, got {_show(value)}")
     out: dict[str, float] = {}
     for key, v in value.items():
         if not isinstance(key, str):
-            raise ValueError(f"{path}: keys must be strings, got {key!r}")
+            raise ValueError(f"{path}: keys must be strings, got {_show(key)}")
         out[key] = _finite(f"{path}.{key}", v)
     return out
 
@@ -225,9 +250,11 @@ class TargetSpec:
             raise ValueError("waypoints: required (>= 1 point) for behaviour 'waypoints'")
         self.behaviour_params = _params("behaviour_params", self.behaviour_params)
         try:  # the traffic module owns the parameter names and ranges of each behaviour
-            self.behaviour_spec()
+            behaviour = self.behaviour_spec()
         except ValueError as exc:
             raise ValueError(f"behaviour_params: {exc}") from None
+        if "speed" in self.behaviour_params:  # a commanded speed above U_max would be saturated without a word
+            _within_class("behaviour_params.speed", behaviour.get("speed", 0.0), self.vessel_class)
 
     def behaviour_spec(self) -> BehaviourSpec:
         """The :class:`~sb3_colregs.world.traffic.BehaviourSpec` of this target."""
@@ -300,7 +327,7 @@ class ScenarioSpec:
             or not isinstance(self.area, (Sequence, np.ndarray))
             or len(self.area) != 4
         ):
-            raise ValueError(f"area: must be [north_min, north_max, east_min, east_max], got {self.area!r}")
+            raise ValueError(f"area: must be [north_min, north_max, east_min, east_max], got {_show(self.area)}")
         area = tuple(_finite(f"area[{i}]", a) for i, a in enumerate(self.area))
         if not (area[0] < area[1] and area[2] < area[3]):
             raise ValueError(f"area: need north_min < north_max and east_min < east_max, got {list(area)}")
@@ -308,7 +335,11 @@ class ScenarioSpec:
         self.resolution = _positive("resolution", self.resolution)
         if not (math.isfinite(area[1] - area[0]) and math.isfinite(area[3] - area[2])):
             raise ValueError(f"area: the extent overflows a float, got {list(area)}")
-        cells = math.ceil((area[1] - area[0]) / self.resolution) * math.ceil((area[3] - area[2]) / self.resolution)
+        rows, cols = (area[1] - area[0]) / self.resolution, (area[3] - area[2]) / self.resolution
+        if not rows * cols < 1e18:  # inf for a subnormal resolution (math.ceil would overflow), or digits galore
+            raise ValueError(f"resolution: {self.resolution:g} m gives more than {MAX_GRID_CELLS} grid cells over the "
+                             f"area {list(area)} (use a coarser resolution)")
+        cells = math.ceil(rows) * math.ceil(cols)
         if cells > MAX_GRID_CELLS:
             raise ValueError(
                 f"resolution: gives {cells} grid cells, must give <= {MAX_GRID_CELLS} (use a coarser resolution)"
@@ -375,7 +406,12 @@ class ScenarioSpec:
         return [isl.polygon() for isl in self.islands]
 
     def to_dict(self) -> dict[str, Any]:
-        """The file representation (degrees, ``speed_mps``), JSON/YAML-able plain types."""
+        """The file representation (degrees, ``speed_mps``), JSON/YAML-able plain types.
+
+        ``from_dict(spec.to_dict()) == spec`` for every spec read from a file: the angles are written as the
+        degrees that convert back to the same radians bit for bit (:func:`_file_degrees`), the other numbers
+        are kept as they are.
+        """
         os_ = self.own_ship
         return {
             "name": self.name,
@@ -393,7 +429,7 @@ class ScenarioSpec:
             "own_ship": {
                 "vessel_class": os_.vessel_class,
                 "start": list(os_.start),
-                "heading_deg": math.degrees(os_.heading),
+                "heading_deg": _file_degrees(os_.heading),
                 "speed_mps": os_.speed,
                 "goal": list(os_.goal),
             },
@@ -403,7 +439,7 @@ class ScenarioSpec:
                     "vessel_class": t.vessel_class,
                     "north": t.north,
                     "east": t.east,
-                    "course_deg": math.degrees(t.course),
+                    "course_deg": _file_degrees(t.course),
                     "speed_mps": t.speed,
                     "behaviour": t.behaviour,
                     "waypoints": None if t.waypoints is None else [list(p) for p in t.waypoints],
@@ -497,6 +533,34 @@ def _file_kind(path: Path) -> str:
     raise ValueError(f"path: suffix must be .yaml, .yml or .json, got {path.name!r}")
 
 
+def _angle_from_file(degrees: float) -> float:
+    """The radians a ``*_deg`` field is read as (the parser's conversion plus the dataclasses' wrap)."""
+    return float(wrap_to_pi(math.radians(degrees)))
+
+
+def _file_degrees(angle: float) -> float:
+    """Degrees that read back (:func:`_angle_from_file`) as exactly ``angle`` (rad, wrapped).
+
+    ``math.degrees`` alone is not enough: radians(degrees(a)) misses a by one ulp for ~4 % of the angles, and
+    an angle one ulp below π reads back as −π. The converted value, its neighbours up to 8 ulps away and the
+    same one turn either way are tried; every angle read from a file was found among them in 6·10⁵ tries
+    (file values up to ±1e300°). An angle built in code that no float of degrees reaches (~0.5 % of them) is
+    written as ``math.degrees(angle)`` and reads back one ulp off.
+    """
+    first = math.degrees(angle)
+    for turn in (0.0, 360.0, -360.0):
+        up = down = first + turn
+        if _angle_from_file(up) == angle:
+            return up
+        for _ in range(8):
+            up, down = math.nextafter(up, math.inf), math.nextafter(down, -math.inf)
+            if _angle_from_file(up) == angle:
+                return up
+            if _angle_from_file(down) == angle:
+                return down
+    return first
+
+
 # ----------------------------------------------------------------------------- file parser
 def _mapping(path: str, value: Any, required: set[str], optional: set[str]) -> Mapping[str, Any]:
     if not isinstance(value, Mapping):
@@ -504,19 +568,28 @@ def _mapping(path: str, value: Any, required: set[str], optional: set[str]) -> M
     prefix = f"{path}." if path else ""
     for key in value:
         if key not in required and key not in optional:
-            raise ValueError(f"{prefix}{key}: unknown key (allowed: {sorted(required | optional)})")
+            name = key if isinstance(key, str) else _show(key)
+            raise ValueError(f"{prefix}{name}: unknown key (allowed: {sorted(required | optional)})")
     for key in sorted(required):
         if key not in value:
             raise ValueError(f"{prefix}{key}: required key missing")
     return value
 
 
-def _speed(path: str, d: Mapping[str, Any], stem: str = "speed") -> float:
-    keys = [k for k in (f"{stem}_mps", f"{stem}_kn") if k in d]
+def _speed(path: str, d: Mapping[str, Any], vessel_class: str) -> float:
+    """The speed of ``speed_mps`` or ``speed_kn`` in m/s, within the class's top speed (the error names the key)."""
+    keys = [k for k in ("speed_mps", "speed_kn") if k in d]
     if len(keys) != 1:
-        raise ValueError(f"{path}.{stem}_mps: give exactly one of {stem}_mps or {stem}_kn, got {keys or 'none'}")
-    value = _nonneg(f"{path}.{keys[0]}", d[keys[0]])
-    return value * KNOT if keys[0].endswith("_kn") else value
+        raise ValueError(f"{path}.speed_mps: give exactly one of speed_mps or speed_kn, got {keys or 'none'}")
+    key = keys[0]
+    value = _nonneg(f"{path}.{key}", d[key])
+    speed = value * KNOT if key == "speed_kn" else value
+    u_max = VESSEL_CLASSES[vessel_class].U_max
+    if speed > u_max:
+        given = f"{value:g} kn ({speed:g} m/s)" if key == "speed_kn" else f"{value:g} m/s"
+        raise ValueError(f"{path}.{key}: {given} is above the {vessel_class} top speed U_max = {u_max:g} m/s "
+                         f"({u_max / KNOT:g} kn)")
+    return speed
 
 
 def _sub(path: str, builder: Any, **kwargs: Any) -> Any:
@@ -532,7 +605,7 @@ def _parse_scenario(data: Any) -> ScenarioSpec:
     name = _name("name", d["name"])
     area = d.get("area", list(DEFAULT_AREA))
     if isinstance(area, (str, Mapping)) or not isinstance(area, Sequence) or len(area) != 4:
-        raise ValueError(f"area: must be [north_min, north_max, east_min, east_max], got {area!r}")
+        raise ValueError(f"area: must be [north_min, north_max, east_min, east_max], got {_show(area)}")
     area = tuple(_finite(f"area[{i}]", a) for i, a in enumerate(area))
     resolution = _positive("resolution", d.get("resolution", 25.0))
     time_limit = d.get("time_limit")
@@ -550,7 +623,9 @@ def _parse_scenario(data: Any) -> ScenarioSpec:
     for i, v in enumerate(_list("current.vortices", cur.get("vortices", []))):
         p = f"current.vortices[{i}]"
         v = _mapping(p, v, {"north", "east", "circulation", "core_radius"}, set())
-        vortices.append(_sub(p, Vortex, **{k: v[k] for k in ("north", "east", "circulation", "core_radius")}))
+        numbers = {k: _finite(f"{p}.{k}", v[k]) for k in ("north", "east", "circulation")}
+        numbers["core_radius"] = _positive(f"{p}.core_radius", v["core_radius"])
+        vortices.append(_sub(p, Vortex, **numbers))
     current = CurrentSpec(uniform=uniform, vortices=vortices)
 
     islands = []
@@ -560,14 +635,15 @@ def _parse_scenario(data: Any) -> ScenarioSpec:
         islands.append(_sub(p, IslandSpec, vertices=_points(f"{p}.vertices", isl["vertices"], 3)))
 
     o = _mapping("own_ship", d["own_ship"], {"start", "heading_deg", "goal"}, {"vessel_class", "speed_mps", "speed_kn"})
+    own_class = _choice("own_ship.vessel_class", o.get("vessel_class", "viknes830"), known_vessel_classes())
     own = _sub(
         "own_ship",
         OwnShipSpec,
         start=_point("own_ship.start", o["start"]),
         heading=math.radians(_finite("own_ship.heading_deg", o["heading_deg"])),
-        speed=_speed("own_ship", o),
+        speed=_speed("own_ship", o, own_class),
         goal=_point("own_ship.goal", o["goal"]),
-        vessel_class=_choice("own_ship.vessel_class", o.get("vessel_class", "viknes830"), known_vessel_classes()),
+        vessel_class=own_class,
     )
 
     targets = []
@@ -580,16 +656,17 @@ def _parse_scenario(data: Any) -> ScenarioSpec:
             {"vessel_class", "speed_mps", "speed_kn", "behaviour", "waypoints", "behaviour_params"},
         )
         wps = t.get("waypoints")
+        ts_class = _choice(f"{p}.vessel_class", t.get("vessel_class", "viknes830"), known_vessel_classes())
         targets.append(
             _sub(
                 p,
                 TargetSpec,
                 name=_name(f"{p}.name", t["name"]),
-                vessel_class=_choice(f"{p}.vessel_class", t.get("vessel_class", "viknes830"), known_vessel_classes()),
+                vessel_class=ts_class,
                 north=_finite(f"{p}.north", t["north"]),
                 east=_finite(f"{p}.east", t["east"]),
                 course=math.radians(_finite(f"{p}.course_deg", t["course_deg"])),
-                speed=_speed(p, t),
+                speed=_speed(p, t, ts_class),
                 behaviour=_choice(f"{p}.behaviour", t.get("behaviour", "constant"), BEHAVIOURS),
                 waypoints=None if wps is None else _points(f"{p}.waypoints", wps, 1),
                 behaviour_params=_params(f"{p}.behaviour_params", t.get("behaviour_params", {})),
