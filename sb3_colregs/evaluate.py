@@ -4,12 +4,17 @@
         --episodes 100 --seeds 0 1 2 3 4 --out runs/eval_crossing
     python -m sb3_colregs.evaluate --controller tesac --model runs/tesac.zip --controller orca \\
         --env ColregsImazu-v0 --episodes 1 --seeds 0 1 2 --out runs/eval_imazu
+    python -m sb3_colregs.evaluate --controller colregs --controller orca --controller dwa \\
+        --env ColregsCrossing-v0 --episodes 20 --seeds 0 --out runs/eval_colregs
+
+Controllers: ``tesac`` and ``sac`` (learned, need ``--model``), ``orca``, ``dwa`` and ``colregs`` (the rule-based
+COLREGs expert: role-aware navigation stack + scenario-based MPC, ``sb3_colregs.control.colregs_expert``).
 
 Episode ``e`` of seed ``s`` resets the env with the first word of ``numpy.random.SeedSequence([s, e])``
 (``[s, case, e]`` for an Imazu case), so every controller meets the same scenarios. ``--env ColregsImazu-v0``
 runs ``--episodes`` episodes of each of the 22 cases (or ``--cases``) per seed and adds a per-case table.
 ``--model`` gives the model zips of the learned controllers (tesac, sac) in their order; alternatively one
-``--model`` per ``--controller`` with ``none`` for orca/dwa.
+``--model`` per ``--controller`` with ``none`` for the classical controllers (orca, dwa, colregs).
 
 Outputs in ``--out``: ``episodes.jsonl`` (written as episodes finish), ``results.json``, ``results.csv``,
 ``episodes.csv``, ``trajectories.png`` and ``metrics.png``; a table on the terminal. A crashed episode is
@@ -48,7 +53,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--controller", action="append", default=[], metavar="KIND",
                    help=f"controller to evaluate, repeatable: {', '.join(KINDS)}")
     p.add_argument("--model", action="append", default=[], metavar="PATH",
-                   help="model zip of each learned controller, in order (or one per --controller, 'none' for orca/dwa)")
+                   help="model zip of each learned controller, in order (or one per --controller, 'none' for the "
+                        "classical ones: orca, dwa, colregs)")
     p.add_argument("--env", default="ColregsCrossing-v0", help="Gymnasium env id (default ColregsCrossing-v0)")
     p.add_argument("--episodes", type=int, default=10, help="episodes per seed (per case for Imazu), >= 1")
     p.add_argument("--seeds", type=int, nargs="*", default=[0], help="evaluation seeds (>= 0)")
@@ -60,6 +66,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-steps", type=int, default=100_000, help="per-episode step guard")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--no-plots", action="store_true", help="do not write the PNG plots")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace the results of an earlier run in --out (refused without it)")
     return p
 
 
@@ -90,7 +98,7 @@ def _pair_models(parser: argparse.ArgumentParser, kinds: list[str], models: list
         return paired
     if len(models) != n_learned:
         parser.error(f"{len(kinds)} --controller ({n_learned} learned: tesac/sac) but {len(models)} --model; give one "
-                     "--model per learned controller, in order (or one per --controller, 'none' for orca/dwa)")
+                     "--model per learned controller, in order (or one per --controller, 'none' for orca/dwa/colregs)")
     it = iter(models)
     return [next(it) if k in LEARNED_KINDS else None for k in kinds]
 
@@ -160,8 +168,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     jobs = [Job(label, c) for label, c in zip(labels, controllers)]
 
     out: Path = args.out
-    out.mkdir(parents=True, exist_ok=True)
     jsonl = out / "episodes.jsonl"
+    if out.exists() and not out.is_dir():
+        parser.error(f"--out {str(out)!r} is a file, not a folder")
+    if jsonl.exists() and not args.overwrite:
+        # A finished evaluation can cost hours: never delete its episodes without being told to.
+        parser.error(f"--out {str(out)!r} already holds episodes.jsonl from an earlier run; choose another folder "
+                     "or pass --overwrite to replace it")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        parser.error(f"--out {str(out)!r}: cannot create the folder: {exc}")
     jsonl.unlink(missing_ok=True)
     console = Console()
     total = len(jobs) * len(args.seeds) * args.episodes * (len(cases) if cases else 1)

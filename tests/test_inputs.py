@@ -123,3 +123,24 @@ def test_imazu_case_true_is_not_case_1():
     with pytest.raises(ValueError, match=r"case must be an int in 1\.\.22, got True"):
         ColregsNavEnv(scenario="imazu", case=True)
     assert math.isfinite(ColregsNavEnv(scenario="imazu", case=1).reset(seed=0)[1]["time_limit"])
+
+
+def test_evaluate_never_deletes_earlier_results(tmp_path, capsys):
+    from sb3_colregs.evaluate import main as evaluate
+
+    out = tmp_path / "eval"
+    out.mkdir()
+    (out / "episodes.jsonl").write_text('{"earlier": true}\n')
+    argv = ["--controller", "orca", "--env", "ColregsStatic-v0", "--episodes", "1", "--seeds", "0", "--no-progress",
+            "--no-plots", "--opt", "scenario_kwargs={route_length: [1500.0, 2000.0], n_islands: 1}"]
+    with pytest.raises(SystemExit):
+        evaluate([*argv, "--out", str(out)])
+    assert "already holds episodes.jsonl" in capsys.readouterr().err
+    assert (out / "episodes.jsonl").read_text() == '{"earlier": true}\n'  # untouched
+    afile = tmp_path / "file.txt"
+    afile.write_text("x")
+    with pytest.raises(SystemExit):
+        evaluate([*argv, "--out", str(afile)])
+    assert "is a file, not a folder" in capsys.readouterr().err
+    assert evaluate([*argv, "--out", str(out), "--overwrite"]) == 0
+    assert '"earlier"' not in (out / "episodes.jsonl").read_text()
