@@ -1,4 +1,4 @@
-"""Controller interface, heading controller, LOS guidance, ORCA vessel controller, SB3 wrapper and factory."""
+"""Controller interface, heading controller, LOS guidance, ORCA vessel controller, SB3 wrapper, factory and CLI."""
 
 from __future__ import annotations
 
@@ -9,7 +9,15 @@ import numpy as np
 import pytest
 
 import sb3_colregs  # noqa: F401  (registers the envs)
-from sb3_colregs.control import ORCAConfig, ORCAController, SB3Controller, load_controller
+from sb3_colregs.control import (
+    CLASSICAL_KINDS,
+    ColregsExpert,
+    ColregsExpertConfig,
+    ORCAConfig,
+    ORCAController,
+    SB3Controller,
+    load_controller,
+)
 from sb3_colregs.navigation.steering import HeadingController, lookahead_point
 from sb3_colregs.world.dynamics import VesselBatch
 from sb3_colregs.world.spec import CurrentSpec, OwnShipSpec, ScenarioSpec, TargetSpec
@@ -192,3 +200,49 @@ def test_sb3_controller_flattens_for_a_flat_model_and_rejects_a_foreign_one(tmp_
     with pytest.raises(ValueError, match="does not match"):
         load_controller("sac", tmp_path / "pendulum.zip", env)
     env.close()
+
+
+# ----------------------------------------------------------------------------- the COLREGs expert
+def test_load_controller_builds_the_colregs_expert(tmp_path):
+    assert "colregs" in CLASSICAL_KINDS
+    ctrl = load_controller("colregs")
+    assert isinstance(ctrl, ColregsExpert) and ctrl.name == "colregs"
+    assert isinstance(load_controller("COLREGS", config=ColregsExpertConfig(lookahead=200.0)), ColregsExpert)
+    with pytest.raises(ValueError, match="takes no model"):
+        load_controller("colregs", tmp_path / "x.zip")
+
+
+def test_colregs_expert_drives_the_env_with_its_own_role_aware_stack():
+    env = gym.make("ColregsCrossing-v0")
+    u = env.unwrapped
+    obs, _ = env.reset(seed=0)
+    state = u.np_random.bit_generator.state
+    ctrl = load_controller("colregs")
+    ctrl.reset(env)
+    # Its stack is its own (the env's stays role-agnostic) and draws its radar noise from a private generator.
+    assert u.navigation.config.coordination == "role_agnostic"
+    assert ctrl.stack is not u.navigation and ctrl.stack.config.coordination == "role_aware"
+    assert u.np_random.bit_generator.state == state
+    for _ in range(5):
+        action = ctrl.act(env, obs)
+        assert action.shape == (2,) and action.dtype == np.float32 and np.all(np.abs(action) <= 1.0)
+        obs, *_ = env.step(action)
+    # Far from every target: the route's line-of-sight course at the cruise speed (5 m/s → speed action 0).
+    assert ctrl.stack.manoeuvre is None and action[1] == pytest.approx(0.0, abs=1e-6)
+    env.close()
+
+
+def test_evaluate_cli_accepts_the_colregs_controller(tmp_path):
+    import json
+
+    from sb3_colregs import evaluate
+
+    out = tmp_path / "out"
+    code = evaluate.main(["--controller", "colregs", "--controller", "orca", "--opt",
+                          "scenario_kwargs={route_length: 1500}", "--episodes", "1", "--seeds", "3", "--out", str(out),
+                          "--no-progress", "--no-plots"])
+    assert code == 0
+    doc = json.loads((out / "results.json").read_text())
+    assert {e["controller"] for e in doc["episodes"]} == {"colregs", "orca"}
+    assert all(e["status"] == "ok" and not e["collision"] for e in doc["episodes"])
+    assert "colregs" in doc["summary"]

@@ -5,13 +5,16 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from sb3_colregs.control.base import Controller, SB3Controller
+from sb3_colregs.control.base import ClassicalController, Controller, SB3Controller
+from sb3_colregs.control.colregs_expert import ColregsExpert
 from sb3_colregs.control.dwa import DWAController
 from sb3_colregs.control.orca_controller import ORCAController
 
 #: Controller kinds of :func:`load_controller`; the first two need a model file.
 LEARNED_KINDS: tuple[str, ...] = ("tesac", "sac")
-CLASSICAL_KINDS: tuple[str, ...] = ("orca", "dwa")
+CLASSICAL_KINDS: tuple[str, ...] = ("orca", "dwa", "colregs")
+_CLASSICAL: dict[str, type[ClassicalController]] = {"orca": ORCAController, "dwa": DWAController,
+                                                    "colregs": ColregsExpert}
 KINDS: tuple[str, ...] = LEARNED_KINDS + CLASSICAL_KINDS
 
 __all__ = ["CLASSICAL_KINDS", "KINDS", "LEARNED_KINDS", "load_controller"]
@@ -30,9 +33,10 @@ def load_controller(kind: str, model_path: str | Path | None = None, env: Any = 
     """Build a controller by name.
 
     :param kind: ``"tesac"`` (``sb3_colregs.TESAC`` zip), ``"sac"`` (plain SB3 SAC zip, possibly trained on the
-        flattened observation), ``"orca"`` (:class:`~sb3_colregs.control.orca_controller.ORCAController`) or
-        ``"dwa"`` (:class:`~sb3_colregs.control.dwa.DWAController`).
-    :param model_path: the model zip (required for tesac/sac, not allowed for orca/dwa).
+        flattened observation), ``"orca"`` (:class:`~sb3_colregs.control.orca_controller.ORCAController`),
+        ``"dwa"`` (:class:`~sb3_colregs.control.dwa.DWAController`) or ``"colregs"`` (the rule-based COLREGs
+        expert, :class:`~sb3_colregs.control.colregs_expert.ColregsExpert`).
+    :param model_path: the model zip (required for tesac/sac, not allowed for the classical controllers).
     :param env: the env the controller will drive (required for tesac/sac: the spaces are checked).
     :param kwargs: configuration passed to the classical controllers (``config=...``).
     :return: the controller.
@@ -45,7 +49,7 @@ def load_controller(kind: str, model_path: str | Path | None = None, env: Any = 
     if key in CLASSICAL_KINDS:
         if model_path is not None:
             raise ValueError(f"controller {key!r} takes no model file, got {str(model_path)!r}")
-        return ORCAController(**kwargs) if key == "orca" else DWAController(**kwargs)
+        return _CLASSICAL[key](**kwargs)
     if model_path is None:
         raise ValueError(f"controller {key!r} needs a model file (--model PATH)")
     if env is None:

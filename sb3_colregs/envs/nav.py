@@ -21,7 +21,7 @@ from sb3_colregs.envs.reward import (
     safety_term,
     total_reward,
 )
-from sb3_colregs.navigation import NavigationConfig, NavigationStack
+from sb3_colregs.navigation import COORDINATIONS, NavigationConfig, NavigationStack
 from sb3_colregs.planning.coordinator import Coordinator, CoordinatorConfig, Guidance, UnreachableGoalError
 from sb3_colregs.scenarios import GENERATORS, generate
 from sb3_colregs.world.spec import ScenarioSpec
@@ -54,6 +54,8 @@ class NavConfig:
         ``docs/reference/vessels.md``).
     :param prediction_horizon: s of EKF prediction turned into planner costs.
     :param current_aware_planning: plan in travel time through the current (when the scenario has one).
+    :param coordination: ``"role_agnostic"`` (the paper's replan around predicted targets whatever the role) or
+        ``"role_aware"`` (COLREGs manoeuvres per latched role, :mod:`sb3_colregs.navigation.coordination`).
     :param coordinator: settings of the global–local coordinator.
     :param reward: reward constants.
     :param world: world options (COLREGs thresholds, collision margins).
@@ -74,6 +76,7 @@ class NavConfig:
     radar_std: float = 8.0
     prediction_horizon: float = 120.0
     current_aware_planning: bool = True
+    coordination: str = "role_agnostic"
     coordinator: CoordinatorConfig = field(
         default_factory=lambda: CoordinatorConfig(n_lookahead=3, planner="two_level")
     )
@@ -92,6 +95,8 @@ class NavConfig:
             value = getattr(self, name)
             if not (isinstance(value, int) and value >= low):
                 raise ValueError(f"NavConfig.{name} must be an int >= {low}, got {value!r}")
+        if self.coordination not in COORDINATIONS:
+            raise ValueError(f"NavConfig.coordination must be one of {COORDINATIONS}, got {self.coordination!r}")
         for name, cls in (("coordinator", CoordinatorConfig), ("reward", RewardConfig), ("world", WorldConfig)):
             if not isinstance(getattr(self, name), cls):
                 raise ValueError(f"NavConfig.{name} must be a {cls.__name__}")
@@ -109,7 +114,8 @@ class NavConfig:
             dt=self.dt, radar_period=self.radar_period, radar_std=self.radar_std,
             radar_range=min(self.sensor_range, 1.2 * r_colregs), risk_replan_time=self.risk_replan_time,
             risk_dcpa=self.reward.d_safe, r_colregs=r_colregs, prediction_horizon=self.prediction_horizon,
-            current_aware_planning=self.current_aware_planning, coordinator=self.coordinator,
+            current_aware_planning=self.current_aware_planning, coordination=self.coordination,
+            coordinator=self.coordinator,
         )
 
 

@@ -1,23 +1,30 @@
 """The per-ship navigation stack: radar, EKF target tracking, the risk-replan trigger, the global–local
-coordinator and the steering laws a local controller builds on.
+coordinator (role-agnostic, or role-aware with COLREGs manoeuvres) and the steering laws a local controller builds
+on.
 
 Layer 5 (``docs/architecture.md``): imports the world, the planners and the COLREGs core below it; the envs, the
 learning code and the controllers above it use it.
 """
 
+from sb3_colregs.navigation.coordination import RoleAwareCoordination
+from sb3_colregs.navigation.manoeuvre import Manoeuvre, RoleAwareConfig
 from sb3_colregs.navigation.risk import RiskMonitor
 from sb3_colregs.navigation.sensors import Radar, RadarFix
-from sb3_colregs.navigation.stack import NavigationConfig, NavigationStack
+from sb3_colregs.navigation.stack import COORDINATIONS, NavigationConfig, NavigationStack
 from sb3_colregs.navigation.steering import HeadingController, lookahead_point
 from sb3_colregs.navigation.tracking import TargetTracking
 
 __all__ = [
+    "COORDINATIONS",
     "HeadingController",
+    "Manoeuvre",
     "NavigationConfig",
     "NavigationStack",
     "Radar",
     "RadarFix",
     "RiskMonitor",
+    "RoleAwareConfig",
+    "RoleAwareCoordination",
     "TargetTracking",
     "lookahead_point",
 ]

@@ -13,6 +13,17 @@ person): at :meth:`~NavigationStack.reset` it plans the global route with the en
    waypoints, cross-track and heading errors, progress; the coordinator replans itself on a sustained
    cross-track error).
 
+Two coordinations (``NavigationConfig.coordination``):
+
+- ``"role_agnostic"`` (the default, the paper's): step 2 as above, whatever the ship's COLREGs duty;
+- ``"role_aware"``: step 2 becomes :class:`~sb3_colregs.navigation.coordination.RoleAwareCoordination`: the
+  latched roles (``world.roles`` for the own ship, a :class:`~sb3_colregs.colregs.RoleTracker` of the stack's own
+  for another controlled ship) give duties, and the duties a :class:`~sb3_colregs.navigation.manoeuvre.Manoeuvre`
+  (:attr:`NavigationStack.manoeuvre`: a course over ground to hold, or None to follow the route) that the local
+  controller follows: stand on without replanning, give way with a readily apparent starboard alteration held
+  until past and clear, then rejoin the route (a replan from the ship's position). The risk replan around
+  predicted tracks is kept only for vessels without a role while no manoeuvre is active.
+
 The stack reads the world through ``World.relative(ship)`` and the fleet arrays only; it never writes to the
 world. Its randomness (radar noise) comes from the generator passed to :meth:`~NavigationStack.reset`, drawn in
 a fixed order, so a seeded episode repeats bit for bit.
@@ -21,17 +32,24 @@ a fixed order, so a seeded episode repeats bit for bit.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
+from sb3_colregs.colregs import ColregsConfig, RoleTracker
+from sb3_colregs.navigation.coordination import RoleAwareCoordination
+from sb3_colregs.navigation.manoeuvre import Manoeuvre, RoleAwareConfig
 from sb3_colregs.navigation.risk import RiskMonitor
 from sb3_colregs.navigation.sensors import Radar
+from sb3_colregs.navigation.steering import lookahead_point
 from sb3_colregs.navigation.tracking import TargetTracking
 from sb3_colregs.planning.coordinator import Coordinator, CoordinatorConfig, Guidance
 
-__all__ = ["NavigationConfig", "NavigationStack"]
+__all__ = ["COORDINATIONS", "NavigationConfig", "NavigationStack"]
+
+#: Values of ``NavigationConfig.coordination`` (module docstring).
+COORDINATIONS: tuple[str, ...] = ("role_agnostic", "role_aware")
 
 
 @dataclass(frozen=True)
@@ -51,6 +69,9 @@ class NavigationConfig:
     :param prediction_horizon: s of EKF prediction turned into planner costs.
     :param current_aware_planning: plan in travel time through the current (when the scenario has one).
     :param coordinator: settings of the global–local coordinator.
+    :param coordination: ``"role_agnostic"`` (the paper's risk replan, the default) or ``"role_aware"`` (COLREGs
+        duties per latched role, module docstring).
+    :param role_aware: settings of the role-aware coordination.
     """
 
     dt: float = 1.0
@@ -64,6 +85,8 @@ class NavigationConfig:
     current_aware_planning: bool = True
     coordinator: CoordinatorConfig = field(default_factory=lambda: CoordinatorConfig(n_lookahead=3,
                                                                                      planner="two_level"))
+    coordination: str = "role_agnostic"
+    role_aware: RoleAwareConfig = field(default_factory=RoleAwareConfig)
 
     def __post_init__(self) -> None:
         for name in ("dt", "radar_period", "radar_std", "radar_range", "risk_replan_time", "risk_dcpa", "r_colregs",
@@ -73,6 +96,10 @@ class NavigationConfig:
                 raise ValueError(f"NavigationConfig.{name} must be a finite number > 0, got {value!r}")
         if not isinstance(self.coordinator, CoordinatorConfig):
             raise ValueError("NavigationConfig.coordinator must be a CoordinatorConfig")
+        if self.coordination not in COORDINATIONS:
+            raise ValueError(f"NavigationConfig.coordination must be one of {COORDINATIONS}, got {self.coordination!r}")
+        if not isinstance(self.role_aware, RoleAwareConfig):
+            raise ValueError("NavigationConfig.role_aware must be a RoleAwareConfig")
 
     @property
     def obstacle_step(self) -> float:
@@ -98,6 +125,9 @@ class NavigationStack:
         self.guidance: Guidance | None = None
         self.ship = 0
         self._rng: np.random.Generator | None = None
+        #: The role-aware coordination (duties and manoeuvre) of the present episode; None when role-agnostic.
+        self.duties: RoleAwareCoordination | None = None
+        self._tracker: RoleTracker | None = None
 
     def reset(
         self,
@@ -131,6 +161,9 @@ class NavigationStack:
         self.radar.reset()
         self.tracking.reset()
         self.risk.reset(world.n - 1)
+        self.duties = self._tracker = None
+        if cfg.coordination == "role_aware":
+            self._start_roles(world, cruise_speed)
         self._sense(world)
         return self._guide(world)
 
@@ -144,8 +177,17 @@ class NavigationStack:
             raise RuntimeError("NavigationStack: call reset() first")
         rel = self._sense(world)
         if world.n > 1:
-            self._risk_feedback(rel)
+            if self.duties is None:
+                self._risk_feedback(rel)
+            else:
+                self._role_feedback(world, rel)
         return self._guide(world)
+
+    @property
+    def manoeuvre(self) -> Manoeuvre | None:
+        """The active COLREGs manoeuvre (role-aware coordination; None: follow the route, always None when
+        role-agnostic)."""
+        return None if self.duties is None else self.duties.manoeuvre
 
     @property
     def route(self) -> np.ndarray:
@@ -187,6 +229,55 @@ class NavigationStack:
             self._require().set_predicted_obstacles(pred[keep], cfg.obstacle_step, replan=True)
             self.risk.mark_replanned([ids[k] for k in keep])
         self.risk.restart()
+
+    def _start_roles(self, world: Any, cruise_speed: float) -> None:
+        world_cfg = getattr(world, "config", None)
+        colregs = getattr(world_cfg, "colregs", None) or ColregsConfig()
+        lengths = np.asarray(world.lengths, dtype=np.float64)
+        others = np.delete(lengths, self.ship)
+        self.duties = RoleAwareCoordination(self.config.role_aware, colregs, float(lengths[self.ship]), others,
+                                           world.chart, cruise_speed)
+        if self.ship != 0:  # the world latches the own ship's roles only
+            self._tracker = RoleTracker(world.n - 1, colregs, own_length=float(lengths[self.ship]), ts_length=others)
+
+    def _latched_roles(self, world: Any, rel: Any) -> np.ndarray:
+        if self._tracker is None:
+            return np.asarray(world.roles)
+        vel = world.velocity
+        cog = np.arctan2(vel[:, 1], vel[:, 0])
+        sog = np.hypot(vel[:, 0], vel[:, 1])
+        i = self.ship
+        return self._tracker.update(world.fleet.position[i], float(cog[i]), float(sog[i]), rel.position,
+                                    cog[rel.rows], sog[rel.rows])
+
+    def _role_feedback(self, world: Any, rel: Any) -> None:
+        """Role-aware step 2 (module docstring): duties → manoeuvre; rejoin the route when one ends."""
+        assert self.duties is not None
+        roles = self._latched_roles(world, rel)
+        i = self.ship
+        vel = world.velocity[i]
+        pos = world.fleet.position[i]
+        sog = math.hypot(float(vel[0]), float(vel[1]))
+        cog = math.atan2(float(vel[1]), float(vel[0])) if sog > 1e-3 else float(world.fleet.heading[i])
+        route_course = self._route_course(pos, cog)
+        m = self.duties.update(float(world.time), pos, cog, sog, rel, roles, route_course)
+        coordinator = self._require()
+        if self.duties.rejoining and self.guidance is not None and abs(self.guidance.cross_track_error) > \
+                self.config.role_aware.rejoin_cte:
+            coordinator.request_replan("rejoin route")
+        if m is None:
+            # Vessels without a role keep the role-agnostic replan around their tracks (none while manoeuvring).
+            self._risk_feedback(replace(rel, dcpa=np.where(roles != 0, np.inf, rel.dcpa)))
+        else:
+            self.risk.restart()
+
+    def _route_course(self, pos: np.ndarray, fallback: float) -> float:
+        """Line-of-sight course to the route point ``los_lookahead`` m ahead of the ship's progress."""
+        if self.guidance is None:
+            return fallback
+        aim = lookahead_point(self._require().route, self.guidance.along_track, self.config.role_aware.los_lookahead)
+        d = aim - pos
+        return math.atan2(float(d[1]), float(d[0])) if math.hypot(float(d[0]), float(d[1])) > 1e-6 else fallback
 
     def _guide(self, world: Any) -> Guidance:
         fleet = world.fleet
