@@ -3,7 +3,7 @@
 - :func:`grid_dijkstra`: scipy's Dijkstra on a grid graph whose edge weights each test defines itself, the
   independent oracle of the D* Lite and A* tests;
 - :func:`open_water`: a hand-built scenario with Viknes 830 ships in the default area;
-- the ``rng`` fixture.
+- the ``rng`` and ``one_torch_thread`` fixtures.
 
 It also pins torch to one intra-op thread (see below).
 """
@@ -89,3 +89,14 @@ def open_water(
 def rng() -> np.random.Generator:
     """A fresh generator seeded 0."""
     return np.random.default_rng(0)
+
+
+@pytest.fixture
+def one_torch_thread():
+    """One torch intra-op thread for the test, whatever OMP_NUM_THREADS says (bit-exact comparisons need it)."""
+    import torch
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)

@@ -6,7 +6,6 @@ import json
 
 import numpy as np
 import pytest
-import torch as th
 import yaml
 from stable_baselines3 import SAC
 from stable_baselines3.common.vec_env import DummyVecEnv
@@ -19,12 +18,7 @@ from sb3_colregs.train import main, parse_args
 SHORT = {"route_length": [1500.0, 2000.0], "n_islands": 1}
 
 
-@pytest.fixture(autouse=True)
-def _one_thread():
-    threads = th.get_num_threads()
-    th.set_num_threads(1)
-    yield
-    th.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 @pytest.mark.parametrize(

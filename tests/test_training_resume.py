@@ -104,12 +104,7 @@ def _assert_same_buffer(a: PrioritizedFrameReplayBuffer, b: PrioritizedFrameRepl
     assert a.rng.bit_generator.state == b.rng.bit_generator.state
 
 
-@pytest.fixture(autouse=True)
-def _one_thread():
-    threads = th.get_num_threads()
-    th.set_num_threads(1)
-    yield
-    th.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 @pytest.fixture(scope="module")

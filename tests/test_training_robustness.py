@@ -9,7 +9,6 @@ import textwrap
 from pathlib import Path
 
 import pytest
-import torch as th
 from stable_baselines3 import SAC
 
 from sb3_colregs.tesac import TESAC
@@ -22,12 +21,7 @@ TINY = ["--algo", "tesac", "--env", "ColregsStatic-v0", "--env-kwargs", json.dum
         "--save-freq", "0", "--buffer-size", "1000", "-v", "0"]
 
 
-@pytest.fixture(autouse=True)
-def _one_thread():
-    threads = th.get_num_threads()
-    th.set_num_threads(1)
-    yield
-    th.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def _config(tmp_path: Path, **kw) -> TrainConfig:
