@@ -57,7 +57,9 @@ def postgres_url():
             pytest.fail(message + " (CI must run this test: .ci/run installs them)")
         pytest.skip(message)
     pytest.importorskip("psycopg2", reason="psycopg2 is needed for the PostgreSQL storage (pip install -e '.[test]')")
-    root = Path(tempfile.mkdtemp(prefix="sb3c_pg_", dir="/tmp"))
+    # Not tmp_path: the server runs as the postgres user, who cannot enter pytest's 0700 folders, and a unix socket
+    # path must stay under ~107 bytes.
+    root = Path(tempfile.mkdtemp(prefix="sb3c_pg_"))
     data, sock = root / "data", root / "sock"
     sock.mkdir()
     as_user: list[str] = []

@@ -41,7 +41,7 @@ from sb3_colregs.control.base import ClassicalController
 from sb3_colregs.control.sbmpc import MPCDecision, SBMPCConfig, ScenarioMPC
 from sb3_colregs.navigation import NavigationConfig, NavigationStack, RoleAwareConfig
 from sb3_colregs.navigation.steering import HeadingController, lookahead_point
-from sb3_colregs.units import wrap_to_pi
+from sb3_colregs.units import check_positive, wrap_to_pi
 
 __all__ = ["ColregsExpert", "ColregsExpertConfig"]
 
@@ -77,13 +77,10 @@ class ColregsExpertConfig:
         if not isinstance(self.role_aware, RoleAwareConfig):
             raise ValueError("ColregsExpertConfig.role_aware must be a RoleAwareConfig")
         for name in ("lookahead", "neighbour_range"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ValueError(f"ColregsExpertConfig.{name} must be a finite number > 0, got {v!r}")
+            check_positive(f"ColregsExpertConfig.{name}", getattr(self, name))
         for name in ("cruise_speed", "rate_time_constant", "heading_time_constant"):
-            v = getattr(self, name)
-            if v is not None and not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ValueError(f"ColregsExpertConfig.{name} must be a finite number > 0 or None, got {v!r}")
+            if getattr(self, name) is not None:
+                check_positive(f"ColregsExpertConfig.{name}", getattr(self, name))
 
 
 class ColregsExpert(ClassicalController):

@@ -43,7 +43,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sb3_colregs.units import wrap_to_pi
+from sb3_colregs.units import check_positive, wrap_to_pi
 
 __all__ = ["MPCDecision", "SBMPCConfig", "ScenarioMPC"]
 
@@ -105,9 +105,7 @@ class SBMPCConfig:
         if not self.speed_factors or not all(0.0 <= p <= 1.0 for p in self.speed_factors):
             raise ValueError(f"SBMPCConfig.speed_factors must be in [0, 1], got {self.speed_factors!r}")
         for name in ("horizon", "step", "land_horizon", "safe_factor", "t_ref", "land_soft"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ValueError(f"SBMPCConfig.{name} must be a finite number > 0, got {v!r}")
+            check_positive(f"SBMPCConfig.{name}", getattr(self, name))
         for name in ("hard_margin", "k_hard", "k_course", "k_course_port", "k_speed", "k_change", "k_port", "k_keep",
                      "k_ahead", "land_margin", "k_land", "keep_emergency_time"):
             v = getattr(self, name)

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sb3_colregs.colregs import Encounter
-from sb3_colregs.units import wrap_to_pi
+from sb3_colregs.units import check_positive, wrap_to_pi
 
 __all__ = ["AVOIDING_KINDS", "MANOEUVRE_KINDS", "Manoeuvre", "RoleAwareConfig", "choose_course", "cpa_of_courses"]
 
@@ -144,18 +144,14 @@ class RoleAwareConfig:
         for name in ("min_alteration", "max_alteration", "max_stand_on_alteration", "alteration_step",
                      "reduced_speed", "hold_dcpa_factor", "max_duty_tcpa", "min_hold", "land_check_distance",
                      "los_lookahead", "rejoin_wait", "recent_window"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ValueError(f"RoleAwareConfig.{name} must be a finite number > 0, got {v!r}")
+            check_positive(f"RoleAwareConfig.{name}", getattr(self, name))
         for name in ("side_margin", "land_margin", "rejoin_cte"):
             v = getattr(self, name)
             if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise ValueError(f"RoleAwareConfig.{name} must be a finite number >= 0, got {v!r}")
         for name in ("pass_distance", "clear_range", "act_dcpa"):
-            v = getattr(self, name)
-            if v is not None and (isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v)
-                                                              and v > 0)):
-                raise ValueError(f"RoleAwareConfig.{name} must be a finite number > 0 or None, got {v!r}")
+            if getattr(self, name) is not None:
+                check_positive(f"RoleAwareConfig.{name}", getattr(self, name))
         if not self.min_alteration <= self.max_alteration <= math.pi:
             raise ValueError("RoleAwareConfig: need min_alteration <= max_alteration <= π")
         if not self.min_alteration <= self.max_stand_on_alteration <= math.pi:

@@ -45,6 +45,7 @@ from sb3_colregs.navigation.sensors import Radar
 from sb3_colregs.navigation.steering import lookahead_point
 from sb3_colregs.navigation.tracking import TargetTracking
 from sb3_colregs.planning.coordinator import Coordinator, CoordinatorConfig, Guidance
+from sb3_colregs.units import check_positive
 
 __all__ = ["COORDINATIONS", "NavigationConfig", "NavigationStack"]
 
@@ -91,9 +92,7 @@ class NavigationConfig:
     def __post_init__(self) -> None:
         for name in ("dt", "radar_period", "radar_std", "radar_range", "risk_replan_time", "risk_dcpa", "r_colregs",
                      "prediction_horizon"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise ValueError(f"NavigationConfig.{name} must be a finite number > 0, got {value!r}")
+            check_positive(f"NavigationConfig.{name}", getattr(self, name))
         if not isinstance(self.coordinator, CoordinatorConfig):
             raise ValueError("NavigationConfig.coordinator must be a CoordinatorConfig")
         if self.coordination not in COORDINATIONS:
