@@ -8,6 +8,7 @@ settings, bad arguments) use a stand-in for the training function so they cost n
 from __future__ import annotations
 
 import csv
+import datetime
 import json
 from pathlib import Path
 
@@ -261,3 +262,64 @@ def test_grid_sampler_visits_every_grid_point_once_across_resumes(tmp_path: Path
     expected = set(itertools.product(*grid.values()))
     assert len(visited) == len(expected) == 6 and set(visited) == expected
     assert [w for w, _ in calls] == [dict(zip(("alpha", "beta", "gamma"), v)) for v in visited]
+
+
+def _heartbeat_failed_study() -> tuple[optuna.Study, dict]:
+    """Two grid points: (1, 1, 0.1) finished, (2, 1, 0.1) failed by the heartbeat and not yet re-queued."""
+    dists = {k: optuna.distributions.FloatDistribution(0.0, 10.0) for k in ("alpha", "beta", "gamma")}
+    study = optuna.create_study(direction="maximize")
+    study.add_trial(optuna.create_trial(state=optuna.trial.TrialState.COMPLETE, value=1.0,
+                                        params={"alpha": 1.0, "beta": 1.0, "gamma": 0.1}, distributions=dists))
+    study.add_trial(optuna.create_trial(state=optuna.trial.TrialState.FAIL,
+                                        params={"alpha": 2.0, "beta": 1.0, "gamma": 0.1}, distributions=dists))
+    return study, dists
+
+
+def test_a_heartbeat_failure_waits_for_its_retry_instead_of_sampling(monkeypatch) -> None:
+    """fail_stale_trials sets FAIL before it adds the retry; a worker looking in between must wait for the retry,
+    not sample a fresh trial for the freed point (which would leave the retry a duplicate)."""
+    from sb3_colregs.training import optuna_study
+
+    study, dists = _heartbeat_failed_study()
+    assert optuna_study._retry_pending(study.trials[1], study.trials)
+    assert not optuna_study._retry_pending(study.trials[0], study.trials)  # complete
+    sleeps = []
+
+    def other_worker_adds_the_retry(seconds: float) -> None:
+        sleeps.append(seconds)
+        if len(study.trials) == 2:
+            study.add_trial(optuna.create_trial(state=optuna.trial.TrialState.WAITING, params=study.trials[1].params,
+                                                distributions=dists, system_attrs={"failed_trial": 1}))
+
+    monkeypatch.setattr(optuna_study.time, "sleep", other_worker_adds_the_retry)
+    ran = []
+
+    def objective(trial: optuna.Trial) -> float:
+        ran.append((trial.number, {k: trial.suggest_float(k, 0.0, 10.0) for k in ("alpha", "beta", "gamma")}))
+        return 2.0
+
+    optuna_study._work(study, objective, 2)
+    assert sleeps, "the worker sampled instead of waiting for the retry"
+    assert ran == [(2, {"alpha": 2.0, "beta": 1.0, "gamma": 0.1})]
+    assert study.trials[2].system_attrs["failed_trial"] == 1
+    assert not optuna_study._retry_pending(study.trials[1], study.trials)  # retried now
+
+
+def test_retry_pending_ends_for_errors_retries_and_old_failures() -> None:
+    from sb3_colregs.training import optuna_study
+
+    study, _ = _heartbeat_failed_study()
+    failed = study.trials[1]
+    with_error = optuna.trial.FrozenTrial(**{**_frozen_kwargs(failed), "user_attrs": {"error": "ValueError: x"}})
+    a_retry = optuna.trial.FrozenTrial(**{**_frozen_kwargs(failed), "system_attrs": {"failed_trial": 0}})
+    old = optuna.trial.FrozenTrial(**{**_frozen_kwargs(failed), "datetime_complete": failed.datetime_complete
+                                      - datetime.timedelta(seconds=optuna_study.RETRY_GAP_S + 1)})
+    for trial in (with_error, a_retry, old):
+        assert not optuna_study._retry_pending(trial, study.trials)
+
+
+def _frozen_kwargs(t: optuna.trial.FrozenTrial) -> dict:
+    return {"number": t.number, "state": t.state, "value": t.value, "datetime_start": t.datetime_start,
+            "datetime_complete": t.datetime_complete, "params": t.params, "distributions": t.distributions,
+            "user_attrs": t.user_attrs, "system_attrs": t.system_attrs, "intermediate_values": t.intermediate_values,
+            "trial_id": t._trial_id}

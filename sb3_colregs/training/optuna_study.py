@@ -41,6 +41,8 @@ HEARTBEAT_INTERVAL_S = 30
 GRACE_PERIOD_S = 90
 #: s between looks at the study while this worker has nothing to pop but other trials still run.
 POLL_S = 2.0
+#: s after a heartbeat failure during which its retry (added by the failing worker right after) is awaited.
+RETRY_GAP_S = 60.0
 
 _COLUMNS = ("number", "state", *WEIGHTS, "objective", "success_rate", "compliance_rate", "unsafe_rate",
             "collision_rate", "grounding_rate", "timeout_rate", "n_episodes", "duration_s", "error")
@@ -195,7 +197,9 @@ def _work(study: Any, objective: Any, trials: int) -> None:
                 optuna.storages.fail_stale_trials(study)
             all_trials = study.get_trials(deepcopy=False)
             finished = sum(_counted(t) for t in all_trials)
-            running = sum(t.state == TrialState.RUNNING for t in all_trials)
+            # A heartbeat-failed trial whose retry another worker is about to add still holds its grid point:
+            # sampling now would give that point to a fresh trial and leave the retry a duplicate.
+            running = sum(t.state == TrialState.RUNNING or _retry_pending(t, all_trials) for t in all_trials)
             waiting = sum(t.state == TrialState.WAITING for t in all_trials)
             if finished >= trials:
                 return
@@ -271,10 +275,34 @@ def open_storage(url: str, heartbeat_interval: int = HEARTBEAT_INTERVAL_S, grace
                 return optuna.storages.JournalStorage(optuna.storages.journal.JournalFileBackend(path))
             return optuna.storages.RDBStorage(
                 url, heartbeat_interval=heartbeat_interval, grace_period=grace_period,
-                heartbeat_stale_trial_callback=optuna.storages.RetryFailedTrialCallback(max_retry=1),
+                heartbeat_stale_trial_callback=_retry_callback(optuna)(max_retry=1),
             )
     except Exception as exc:
         raise SetupError(f"storage {url!r} could not be opened: {exc}") from exc
+
+
+def _retry_callback(optuna: Any) -> Any:
+    """Optuna's retry-once callback for heartbeat-stale trials (renamed in Optuna 4.9)."""
+    renamed = getattr(optuna.storages, "RetryHeartbeatStaleTrialCallback", None)
+    return renamed or optuna.storages.RetryFailedTrialCallback
+
+
+def _retry_pending(trial: Any, trials: Sequence[Any]) -> bool:
+    """True for a trial failed by the heartbeat (its worker was killed) whose retry is not in the study yet.
+
+    ``fail_stale_trials`` sets the state first and adds the retry after, so another worker can see the gap.
+    A trial that is itself a retry is not retried again (``max_retry=1``); a failure older than
+    :data:`RETRY_GAP_S` gets no retry any more (so a worker never waits forever on one).
+    """
+    from optuna.trial import TrialState
+
+    if trial.state != TrialState.FAIL or "failed_trial" in trial.system_attrs:
+        return False
+    if trial.datetime_complete is None or time.time() - trial.datetime_complete.timestamp() > RETRY_GAP_S:
+        return False
+    if any(key in trial.user_attrs for key in ("error", "interrupted", "skipped")):
+        return False
+    return not any(t.system_attrs.get("failed_trial") == trial.number for t in trials)
 
 
 def _counted(trial: Any) -> bool:
