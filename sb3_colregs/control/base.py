@@ -22,6 +22,8 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 
+from sb3_colregs.navigation.manoeuvre import Manoeuvre
+
 
 class Controller(ABC):
     """Maps the env's state to an action in [-1, 1]²; see the module docstring."""
@@ -79,17 +81,22 @@ class ClassicalController(Controller):
         """
 
     @abstractmethod
-    def commands(self, world: Any, route: np.ndarray, along_track: float) -> tuple[float, float]:
+    def commands(self, world: Any, route: np.ndarray, along_track: float,
+                 manoeuvre: Manoeuvre | None = None) -> tuple[float, float]:
         """Rudder command (rad) and speed command through water (m/s) for the world's current state.
 
         :param world: the :class:`~sb3_colregs.world.world.World` (read only).
         :param route: (k, 2) the global route (``Coordinator.route``).
         :param along_track: the own ship's progress along it (m).
+        :param manoeuvre: the navigation stack's active COLREGs manoeuvre (role-aware coordination): while one is
+            active its course over ground and speed replace the route's line of sight as the preferred motion,
+            and the controller's own avoidance stays the safety layer. None: follow the route.
         """
 
     def act(self, env: Any, obs: Any) -> np.ndarray:
         u = env.unwrapped
-        rudder, speed = self.commands(u.world, u.coordinator.route, float(u.guidance.along_track))
+        rudder, speed = self.commands(u.world, u.coordinator.route, float(u.guidance.along_track),
+                                      u.navigation.manoeuvre)
         return u.commands_to_action(rudder, speed)
 
 

@@ -162,11 +162,12 @@ class ColregsExpert(ClassicalController):
         rudder, speed = self.commands(u.world, None, 0.0)  # type: ignore[arg-type]
         return u.commands_to_action(rudder, speed)
 
-    def commands(self, world: Any, route: np.ndarray | None = None, along_track: float = 0.0) -> tuple[float, float]:
+    def commands(self, world: Any, route: np.ndarray | None = None, along_track: float = 0.0,
+                 manoeuvre: Any = None) -> tuple[float, float]:
         """Rudder (rad) and speed (m/s) commands for the world's present state.
 
-        The route is the expert's stack's (``route`` and ``along_track`` are accepted for the
-        :class:`ClassicalController` interface and ignored).
+        The route and the manoeuvre are the expert's own stack's (``route``, ``along_track`` and ``manoeuvre``
+        are accepted for the :class:`ClassicalController` interface and ignored).
         """
         stack, hc, mpc = self.stack, self.heading_controller, self.mpc
         if stack is None or hc is None or mpc is None:

@@ -36,6 +36,11 @@ USV, ``docs/reference/vessels.md``). Each decision step:
    head-on target at 158 m in the head-on case of ``tests/test_dwa.py``. Ties go to the starboard-most
    candidate (COLREGs Rules 8 and 14 prefer turns to starboard).
 
+With the role-aware navigation stack (``NavConfig(coordination="role_aware")``) the aim point of item 5 lies
+along the active COLREGs manoeuvre's course over ground (same distance ahead of the own ship) and the preferred
+speed is the manoeuvre's, while one is active (``NavigationStack.manoeuvre``); the window, rollouts and
+admissibility stay the safety layer.
+
 The rollouts (2 s steps, so 30 vectorised steps of ~400 clones for the Viknes, plus one land query) take ~10 ms
 per decision in numpy (`benchmarks/bench_controllers.py`).
 """
@@ -48,6 +53,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sb3_colregs.control.base import ClassicalController
+from sb3_colregs.navigation.manoeuvre import Manoeuvre
 from sb3_colregs.navigation.steering import HeadingController, lookahead_point
 from sb3_colregs.world.vessel import VesselParams
 
@@ -323,11 +329,23 @@ class DWAController(ClassicalController):
         at_goal = along_track + distance >= float(np.hypot(seg[:, 0], seg[:, 1]).sum())
         return lookahead_point(route, along_track, distance), at_goal
 
-    def commands(self, world, route: np.ndarray, along_track: float) -> tuple[float, float]:  # type: ignore[no-untyped-def]
+    def manoeuvre_aim(self, world, manoeuvre: Manoeuvre) -> np.ndarray:  # type: ignore[no-untyped-def]
+        """Point ``cruise_speed × horizon + lookahead`` m from the own ship along the manoeuvre's course."""
+        assert self.planner is not None
+        distance = self.cruise_speed * self.planner.horizon + self.config.lookahead
+        own = world.fleet.position[0]
+        return own + distance * np.array([math.cos(manoeuvre.course), math.sin(manoeuvre.course)])
+
+    def commands(self, world, route: np.ndarray, along_track: float,  # type: ignore[no-untyped-def]
+                 manoeuvre: Manoeuvre | None = None) -> tuple[float, float]:
         if self.planner is None:
             raise RuntimeError("DWAController: call reset(env) (or setup(params, dt)) before commands()")
-        aim, at_goal = self.aim_point(route, along_track)
-        plan = self.planner.plan(world, aim, self.cruise_speed, self._prev_rudder, goal=at_goal)
+        if manoeuvre is not None:
+            aim, at_goal = self.manoeuvre_aim(world, manoeuvre), False
+            cruise = manoeuvre.speed_factor * self.cruise_speed
+        else:
+            (aim, at_goal), cruise = self.aim_point(route, along_track), self.cruise_speed
+        plan = self.planner.plan(world, aim, cruise, self._prev_rudder, goal=at_goal)
         self.last_plan = plan
         self._prev_rudder = plan.rudder_cmd
         return plan.rudder_cmd, plan.speed_cmd

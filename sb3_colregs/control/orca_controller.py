@@ -19,6 +19,11 @@ Each decision step:
    (turn-rate cap and rudder saturation respected), its magnitude, clipped to [U_min, U_max], is the speed
    command.
 
+With the role-aware navigation stack (``NavConfig(coordination="role_aware")``) the preferred velocity of step 1
+is the active COLREGs manoeuvre's course over ground and speed while one is active (``NavigationStack.manoeuvre``):
+the stack decides *what* the rules ask (stand on, turn to starboard ≥ 30°, pass astern), ORCA keeps the
+velocity-obstacle safety layer on top.
+
 Land is not an ORCA constraint here: the route keeps the ship clear of it (``orca.py`` has no obstacle lines).
 """
 
@@ -31,6 +36,7 @@ import numpy as np
 
 from sb3_colregs.control.base import ClassicalController
 from sb3_colregs.control.orca import orca_lines, solve_orca
+from sb3_colregs.navigation.manoeuvre import Manoeuvre
 from sb3_colregs.navigation.steering import HeadingController, lookahead_point
 
 _STOP = 1e-6  # m/s: below this the ORCA velocity is "stop" and the heading command is kept
@@ -109,7 +115,8 @@ class ORCAController(ClassicalController):
         n = math.hypot(float(d[0]), float(d[1]))
         return d * (self.cruise_speed / n) if n > 1e-9 else np.zeros(2)
 
-    def commands(self, world, route: np.ndarray, along_track: float) -> tuple[float, float]:  # type: ignore[no-untyped-def]
+    def commands(self, world, route: np.ndarray, along_track: float,  # type: ignore[no-untyped-def]
+                 manoeuvre: Manoeuvre | None = None) -> tuple[float, float]:
         if self.heading_controller is None:
             raise RuntimeError("ORCAController: call reset(env) (or setup(params, dt)) before commands()")
         cfg, p = self.config, self.params
@@ -117,7 +124,11 @@ class ORCAController(ClassicalController):
         pos = fleet.position
         vel = world.velocity
         own = pos[0]
-        pref = self.preferred_velocity(own, route, along_track)
+        if manoeuvre is not None:
+            speed = manoeuvre.speed_factor * self.cruise_speed
+            pref = speed * np.array([math.cos(manoeuvre.course), math.sin(manoeuvre.course)])
+        else:
+            pref = self.preferred_velocity(own, route, along_track)
         near = np.flatnonzero(world.ranges <= cfg.neighbour_range) + 1 if world.n_targets else np.zeros(0, int)
         if near.size:
             lines = orca_lines(own, vel[0], 0.5 * p.length + cfg.safety_margin, pos[near], vel[near],
