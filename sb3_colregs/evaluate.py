@@ -20,6 +20,13 @@ Outputs in ``--out``: ``episodes.jsonl`` (written as episodes finish), ``results
 ``episodes.csv``, ``trajectories.png`` and ``metrics.png``; a table on the terminal. A crashed episode is
 reported with its seed and the run goes on; the summary is written even after a crash or Ctrl-C (exit code 1
 or 130).
+
+``episodes/`` in ``--out`` holds a picture per episode, ``<controller>_seed<S>_ep<E>.png`` (``_case<C>`` before
+``_ep`` for Imazu), of the first ``--episode-plots`` episodes of each controller and seed (with
+``--episode-plots-failed`` the first ones with a failed encounter): the tracks, and for each scored encounter the
+CPA marked and labelled with the role, the verdict, the failed rules and the CPA range
+(:mod:`sb3_colregs.evaluation.episode_plot`). They are drawn as the episodes finish, after each episode's record is
+written; a picture that cannot be drawn is reported and the run goes on.
 """
 
 from __future__ import annotations
@@ -33,16 +40,23 @@ from typing import Any
 import gymnasium as gym
 import yaml
 from rich.console import Console
+from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
 import sb3_colregs  # noqa: F401  (registers the envs)
 from sb3_colregs.control.factory import KINDS, LEARNED_KINDS, load_controller
 from sb3_colregs.evaluation.aggregate import aggregate, per_case
+from sb3_colregs.evaluation.episode_plot import EpisodePlotter
 from sb3_colregs.evaluation.outputs import print_tables, write_episodes_csv, write_results_json, write_summary_csv
 from sb3_colregs.evaluation.plots import plot_metrics, plot_trajectories
 from sb3_colregs.evaluation.runner import Job, run_evaluation
 
 IMAZU_ENV = "ColregsImazu-v0"
+#: Default of ``--episode-plots``: two pictures per controller and seed cost a second or two each next to episodes
+#: that take seconds to minutes, bound the folder to 2 × controllers × seeds files, and give every controller and
+#: seed a look without asking; 0 switches them off.
+EPISODE_PLOTS = 2
+EPISODE_FOLDER = "episodes"
 _NO_MODEL = ("none", "-", "")
 
 
@@ -65,7 +79,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--samples", type=int, default=3, help="sample episodes per controller in trajectories.png")
     p.add_argument("--max-steps", type=int, default=100_000, help="per-episode step guard")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.add_argument("--no-plots", action="store_true", help="do not write the PNG plots")
+    p.add_argument("--episode-plots", type=int, default=EPISODE_PLOTS, metavar="N",
+                   help=f"pictures per controller and seed in --out/{EPISODE_FOLDER}/: tracks, CPA, role, verdict and "
+                        f"failed rules of each encounter (default {EPISODE_PLOTS}: the first N episodes; 0: none)")
+    p.add_argument("--episode-plots-failed", action="store_true",
+                   help="picture only episodes with a failed (non-compliant) encounter: the first N of those")
+    p.add_argument("--no-plots", action="store_true", help="do not write the PNG plots (episode pictures included)")
     p.add_argument("--overwrite", action="store_true",
                    help="replace the results of an earlier run in --out (refused without it)")
     return p
@@ -134,6 +153,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(f"--episodes must be >= 1, got {args.episodes}")
     if args.samples < 0 or args.max_steps < 1:
         parser.error("--samples must be >= 0 and --max-steps >= 1")
+    if args.episode_plots < 0:
+        parser.error(f"--episode-plots must be >= 0, got {args.episode_plots}")
+    if args.episode_plots_failed and args.episode_plots == 0:
+        parser.error("--episode-plots-failed needs --episode-plots N >= 1 (N pictures per controller and seed)")
     models = _pair_models(parser, kinds, list(args.model))
     if args.env not in gym.registry:
         parser.error(f"unknown env {args.env!r}; registered ColregsNav envs: "
@@ -180,6 +203,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OSError as exc:
         parser.error(f"--out {str(out)!r}: cannot create the folder: {exc}")
     jsonl.unlink(missing_ok=True)
+    if args.overwrite and (out / EPISODE_FOLDER).is_dir():
+        # The earlier run's pictures would pass for this run's.
+        for old in (out / EPISODE_FOLDER).glob("*.png"):
+            old.unlink()
     console = Console()
     total = len(jobs) * len(args.seeds) * args.episodes * (len(cases) if cases else 1)
     progress = Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
@@ -195,8 +222,12 @@ def main(argv: Sequence[str] | None = None) -> int:
                 progress.console.print(f"[red]episode crashed: controller {r['controller']}, seed {r['seed']}, "
                                        f"episode {r['episode']}{case}, reset seed {r['reset_seed']}: {r['error']}")
 
+        plotter = None
+        if not args.no_plots and args.episode_plots > 0:
+            plotter = EpisodePlotter(out / EPISODE_FOLDER, args.episode_plots, args.episode_plots_failed,
+                                     on_error=lambda msg: progress.console.print(f"[yellow]{escape(msg)}"))
         run = run_evaluation(jobs, make_env, args.seeds, args.episodes, cases, jsonl, args.samples, args.max_steps,
-                             on_episode)
+                             on_episode, plotter)
 
     summary = aggregate(run.records)
     cases_summary = per_case(run.records) if imazu else None
@@ -205,6 +236,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "controllers": [{"name": j.name, "kind": k, "model": m} for j, k, m in zip(jobs, kinds, models)],
         "seeding": "reset seed = SeedSequence([seed, episode]) (Imazu: [seed, case, episode]).generate_state(1)[0]",
         "interrupted": run.interrupted,
+        "episode_plots": 0 if args.no_plots else args.episode_plots, "episode_plots_failed": args.episode_plots_failed,
     }
     command = ["python", "-m", "sb3_colregs.evaluate", *(sys.argv[1:] if argv is None else list(argv))]
     write_results_json(out / "results.json", command=command, settings=settings, summary=summary,
@@ -223,6 +255,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         console.print(f"[red]crashed: {f['controller']} seed {f['seed']} episode {f['episode']}{case} "
                       f"(reset seed {f['reset_seed']}): {f['error']}")
     console.print(f"results in {out}/ (results.json, results.csv, episodes.csv, episodes.jsonl)")
+    if plotter is not None:
+        for msg in plotter.errors:
+            console.print(f"[yellow]{escape(msg)}")
+        which = "with a failed encounter " if args.episode_plots_failed else ""
+        console.print(f"episode pictures {which}in {out / EPISODE_FOLDER}/: {len(plotter.written)} written"
+                      + (f", [yellow]{len(plotter.errors)} not written" if plotter.errors else ""))
     if run.interrupted:
         return 130
     return 1 if run.failures else 0

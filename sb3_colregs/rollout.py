@@ -10,6 +10,11 @@ scenario file. The own ship is driven by
 goal and never gives way, so the run shows the scenario's encounters and how the COLREGs scorer
 judges a ship that ignores them. Writes ``<out>/<name>_seed<seed>.png``, ``summary.json`` and the
 scenario as ``scenario.yaml`` (reload it with ``--scenario <out>/scenario.yaml``).
+
+The PNG is the episode picture of :mod:`sb3_colregs.evaluation.episode_plot`: islands, the line from the start
+to the goal (the demo controller's route), every ship's track, a collision or grounding marked, and for each
+scored encounter the target's track highlighted, the CPA of both ships marked and joined, and a label with the
+target, its role, the verdict with the failed rules and the CPA range (compliant green, failed red).
 """
 
 from __future__ import annotations
@@ -23,8 +28,9 @@ from typing import Any
 import numpy as np
 import yaml
 
+from sb3_colregs.evaluation.episode_plot import save_episode_plot
 from sb3_colregs.scenarios.generators import GENERATORS, generate
-from sb3_colregs.world.rollout import RolloutResult, goal_seeking_controller, plot_rollout, rollout
+from sb3_colregs.world.rollout import RolloutResult, goal_seeking_controller, rollout
 from sb3_colregs.world.spec import ScenarioSpec
 from sb3_colregs.world.world import World
 
@@ -66,9 +72,13 @@ def run(args: argparse.Namespace) -> RolloutResult:
     result = rollout(world, goal_seeking_controller(world, args.speed), max_steps=args.max_steps, dt=args.dt)
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
-    png = plot_rollout(result, out / f"{spec.name}_seed{args.seed}.png")
     spec.save(out / "scenario.yaml")
     (out / "summary.json").write_text(json.dumps(result.summary(), indent=2, default=_json_default) + "\n")
+    # The picture last: the summary and the scenario are written whatever happens to the drawing.
+    png = save_episode_plot(out / f"{spec.name}_seed{args.seed}.png", result.trajectory, result.compliance,
+                            islands=world.chart.islands, route=[spec.own_ship.start, spec.own_ship.goal],
+                            goal=spec.own_ship.goal, outcome=result.outcome, title=f"{spec.name}, seed {args.seed}: "
+                            f"{result.outcome} after {result.trajectory.time[-1]:.0f} s")
     _print_summary(result, png)
     return result
 

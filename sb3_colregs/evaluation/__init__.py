@@ -4,17 +4,21 @@ The CLI is :mod:`sb3_colregs.evaluate` (``python -m sb3_colregs.evaluate``).
 """
 
 from sb3_colregs.evaluation.aggregate import METRICS, aggregate, mean_std, per_case, seed_metrics
+from sb3_colregs.evaluation.episode_plot import EpisodePlotter, plot_episode, save_episode_plot
 from sb3_colregs.evaluation.runner import EvaluationRun, Job, episode_seed, run_episode, run_evaluation
 
 __all__ = [
     "METRICS",
+    "EpisodePlotter",
     "EvaluationRun",
     "Job",
     "aggregate",
     "episode_seed",
     "mean_std",
     "per_case",
+    "plot_episode",
     "run_episode",
     "run_evaluation",
+    "save_episode_plot",
     "seed_metrics",
 ]

@@ -76,7 +76,7 @@ def run_episode(env: Any, controller: Controller, reset_seed: int, max_steps: in
     :param reset_seed: the env reset seed.
     :param max_steps: guard against an env that never ends (RuntimeError).
     :return: ``(record, sample)``: the flat episode record (:mod:`~sb3_colregs.evaluation.aggregate`) and a
-        plotting sample (trajectory, islands, route, goal, area).
+        plotting sample (trajectory, islands, route, goal, area, outcome and the env's COLREGs thresholds).
     """
     obs, _ = env.reset(seed=int(reset_seed))
     controller.reset(env)
@@ -143,6 +143,7 @@ def run_episode(env: Any, controller: Controller, reset_seed: int, max_steps: in
         "goal": np.asarray(u.world.goal),
         "area": tuple(u.world.chart.area),
         "outcome": _outcome(record),
+        "colregs_config": u.world.config.colregs,
     }
     return record, sample
 
@@ -195,6 +196,7 @@ def run_evaluation(
     n_samples: int = 3,
     max_steps: int = 100_000,
     on_episode: Callable[[dict[str, Any]], None] | None = None,
+    on_sample: Callable[[dict[str, Any], dict[str, Any]], None] | None = None,
 ) -> EvaluationRun:
     """Run every controller on the same seeded episodes.
 
@@ -207,6 +209,10 @@ def run_evaluation(
     :param n_samples: keep the plotting samples of this many episodes of the first seed per controller.
     :param max_steps: per-episode step guard.
     :param on_episode: called with each record (progress reporting).
+    :param on_sample: called with ``(record, sample)`` of each finished episode right after its record is
+        written, e.g. to picture it (:class:`~sb3_colregs.evaluation.episode_plot.EpisodePlotter`) while its
+        trajectory is at hand (not for crashed episodes). It should not raise: an exception propagates out of the
+        loop (the episodes run so far are in ``jsonl_path`` already).
     :return: the :class:`EvaluationRun`.
     """
     run = EvaluationRun()
@@ -226,6 +232,7 @@ def run_evaluation(
                         reset_seed = episode_seed(seed, e, case)
                         head = {"controller": job.name, "seed": int(seed), "episode": e, "case": case,
                                 "reset_seed": reset_seed}
+                        sample: dict[str, Any] | None = None
                         try:
                             record, sample = run_episode(env, job.controller, reset_seed, max_steps)
                             record = {**head, "status": "ok", **record}
@@ -239,6 +246,9 @@ def run_evaluation(
                         if out is not None:
                             out.write(json.dumps(jsonable(record)) + "\n")
                             out.flush()
+                        if on_sample is not None and sample is not None:
+                            on_sample(record, sample)
+                        sample = None  # not kept unless it is one of run.samples
                         if on_episode is not None:
                             on_episode(record)
     except KeyboardInterrupt:
