@@ -495,3 +495,112 @@ def test_save_load_predicts_identically(tmp_path: Path) -> None:
         a0, _ = model.predict(obs, deterministic=True)
         a1, _ = loaded.predict(obs, deterministic=True)
         np.testing.assert_array_equal(a0, a1)
+
+
+# ---------------------------------------------------------------- cheaper updates: frame inputs, shared encoder
+
+
+def _sliding_pair(rng: np.random.Generator, b: int, n_real: int) -> tuple[dict[str, th.Tensor], dict[str, th.Tensor]]:
+    """``obs`` and ``next_obs`` windows as the env makes them: ``next_obs`` is ``obs`` slid by one new frame."""
+    long = [random_frames(rng, K + 1, N, n_real) for _ in range(b)]
+    frames = {key: th.as_tensor(np.stack([o[key] for o in long])) for key in long[0]}
+    return {key: v[:, :K] for key, v in frames.items()}, {key: v[:, 1:] for key, v in frames.items()}
+
+
+@pytest.mark.parametrize("variant", list(VARIANTS))
+def test_frame_inputs_of_the_window_pair_match_each_window(variant: str) -> None:
+    """Preparing the k + 1 distinct frames of (obs, next_obs) once and slicing gives each window's features.
+
+    Tolerance 1e-5 relative: the padding slots are trimmed over the union (here n_real differs between the two
+    windows' frames), so the matrix products run on other shapes; the dropped slots contribute exact zeros."""
+    ext = build(variant)
+    obs, nxt = _sliding_pair(np.random.default_rng(21), 5, n_real=3)
+    nxt["mask"][:, -1, 3] = 1.0  # the new frame has one more vessel than any frame of obs
+    union = {key: th.cat([obs[key], nxt[key][:, -1:]], dim=1) for key in obs}
+    with th.no_grad():
+        inputs = ext.prepare(union)
+        tokens = ext.frame_tokens(inputs)
+        assert tokens.shape == (5, K + 1, SMALL["d_model"])
+        th.testing.assert_close(ext.encode_tokens(tokens[:, :K]), ext(obs), rtol=1e-5, atol=1e-6)
+        th.testing.assert_close(ext.encode_tokens(tokens[:, 1:]), ext(nxt), rtol=1e-5, atol=1e-6)
+        sliced = ext.encode_tokens(ext.frame_tokens(inputs.frames(slice(1, K + 1))))
+        th.testing.assert_close(sliced, ext(nxt), rtol=1e-5, atol=1e-6)
+
+
+def test_edge_features_skip_masking_only_when_told() -> None:
+    rng = np.random.default_rng(22)
+    nodes = th.as_tensor(rng.normal(size=(4, N, N_NODE_FEATURES)).astype(np.float32))
+    mask = th.tensor([[1, 1, 1, 0, 0]] * 4, dtype=th.float32)
+    masked = th.where(mask[..., None] > 0.5, nodes, th.zeros(()))
+    assert th.equal(edge_features_torch(masked, mask, nodes_masked=True), edge_features_torch(nodes, mask))
+
+
+def test_sac_kwargs_shared_encoder_options() -> None:
+    from sb3_colregs.nn import SharedEncoderPolicy
+
+    assert sac_kwargs("cpu") == sac_kwargs("cpu", shared_encoder=None)
+    assert "share_features_extractor" not in sac_kwargs("cpu")["policy_kwargs"]
+    assert sac_kwargs("cpu", shared_encoder="actor")["policy_kwargs"]["share_features_extractor"] is True
+    critic = sac_kwargs("cpu", shared_encoder="critic")["policy_kwargs"]
+    assert critic["shared_encoder"] == "critic" and "share_features_extractor" not in critic
+    with pytest.raises(ValueError, match="shared_encoder"):
+        sac_kwargs("cpu", shared_encoder="both")
+    env = FakeWindowEnv()
+    kwargs = sac_kwargs("cpu", shared_encoder="critic", buffer_size=10)
+    with pytest.raises(TypeError, match="shared_encoder"):  # SB3's own policy cannot silently ignore the option
+        SAC("MultiInputPolicy", env, device="cpu", **kwargs)
+    with pytest.raises(ValueError, match="share_features_extractor"):
+        SAC(SharedEncoderPolicy, env, device="cpu", **{**kwargs, "policy_kwargs": {
+            **kwargs["policy_kwargs"], "share_features_extractor": True}})
+
+
+def _shared_encoder_sac(env: gym.Env) -> SAC:
+    from sb3_colregs.nn import SharedEncoderPolicy
+
+    policy_kwargs = dict(features_extractor_class=TEFeaturesExtractor, features_extractor_kwargs=SMALL,
+                         net_arch=[16, 16], shared_encoder="critic")
+    return SAC(SharedEncoderPolicy, env, policy_kwargs=policy_kwargs, buffer_size=50, seed=0, device="cpu")
+
+
+def test_shared_encoder_is_trained_by_the_critic_loss_only() -> None:
+    model = _shared_encoder_sac(FakeWindowEnv())
+    actor, critic = model.actor, model.critic
+    encoder = actor.features_extractor
+    assert critic.features_extractor is encoder and model.critic_target.features_extractor is not encoder
+    enc_ids = {id(p) for p in encoder.parameters()}
+    actor_opt = {id(p) for group in actor.optimizer.param_groups for p in group["params"]}
+    critic_opt = {id(p) for group in critic.optimizer.param_groups for p in group["params"]}
+    assert not enc_ids & actor_opt and enc_ids <= critic_opt
+    assert {id(p) for p in actor.parameters()} - enc_ids <= actor_opt  # the actor's own layers are optimised
+    obs = batch(np.random.default_rng(23), 6, n_real=3)
+    actions = th.zeros(6, 2)
+
+    def encoder_grads() -> list[th.Tensor | None]:
+        return [p.grad for p in encoder.parameters()]
+
+    model.policy.zero_grad(set_to_none=True)
+    actions_pi, log_prob = actor.action_log_prob(obs)
+    (log_prob.sum() + actions_pi.square().sum()).backward()  # the actor's own loss terms
+    assert all(g is None for g in encoder_grads())
+    assert actor.mu.weight.grad is not None and actor.mu.weight.grad.abs().sum() > 0
+    q1, q2 = critic(obs, actions)
+    (q1.square().mean() + q2.square().mean()).backward()
+    assert all(g is not None for g in encoder_grads())
+    assert encoder.gat.layers[0].edge_logit.grad.abs().sum() > 0
+
+
+def test_shared_encoder_checkpoint_loads_in_plain_sac(tmp_path: Path) -> None:
+    from sb3_colregs.nn import SharedEncoderPolicy
+
+    env = FakeWindowEnv()
+    model = _shared_encoder_sac(env)
+    model.learn(30)
+    model.train(gradient_steps=2, batch_size=8)
+    model.save(tmp_path / "shared.zip")
+    loaded = SAC.load(tmp_path / "shared.zip", buffer_size=1, device="cpu")
+    assert type(loaded.policy) is SharedEncoderPolicy
+    assert loaded.critic.features_extractor is loaded.actor.features_extractor
+    for seed in range(3):
+        obs, _ = env.reset(seed=seed)
+        np.testing.assert_array_equal(model.predict(obs, deterministic=True)[0],
+                                      loaded.predict(obs, deterministic=True)[0])

@@ -168,3 +168,86 @@ def test_with_te_features_extractor(tmp_path: Path) -> None:
     sac = SAC.load(tmp_path / "te.zip", buffer_size=1, device="cpu")
     obs = _obs_batch(model, n=8)
     np.testing.assert_array_equal(model.predict(obs, deterministic=True)[0], sac.predict(obs, deterministic=True)[0])
+
+
+def _te_policy_kwargs(shared_encoder: str | None = None, optimizer: type | None = None) -> dict:
+    from sb3_colregs.nn import TEFeaturesExtractor
+
+    kwargs = dict(
+        net_arch=[16],
+        features_extractor_class=TEFeaturesExtractor,
+        features_extractor_kwargs=dict(features_dim=16, gat_hidden=8, gat_heads=2, gat_out=8, d_model=16,
+                                       n_layers=1, ffn=16, n_heads=2, rule_dim=8, ego_dim=8),
+    )
+    if shared_encoder == "actor":
+        kwargs["share_features_extractor"] = True
+    elif shared_encoder == "critic":
+        kwargs["shared_encoder"] = "critic"
+    if optimizer is not None:
+        kwargs["optimizer_class"] = optimizer
+    return kwargs
+
+
+def _double_batch(batch):
+    """The sample in float64 (observations, actions, rewards, dones, weights), for a policy cast to float64."""
+    obs = {k: v.double() for k, v in batch.observations.items()}
+    nxt = {k: v.double() for k, v in batch.next_observations.items()}
+    return batch._replace(observations=obs, next_observations=nxt, actions=batch.actions.double(),
+                          rewards=batch.rewards.double(), dones=batch.dones.double(), weights=batch.weights.double())
+
+
+@pytest.mark.parametrize("shared_encoder", [None, "actor", "critic"])
+def test_fast_updates_equal_sb3_passes(shared_encoder: str | None, monkeypatch: pytest.MonkeyPatch) -> None:
+    """TESAC's shared frame inputs/tokens (updates.FramePasses) make the update SB3's passes make. In float64 with
+    SGD (an update linear in the gradients) the two agree to ~1e-12: the shortcuts are algebra, not approximations;
+    in float32 only rounding would differ."""
+    import stable_baselines3.common.policies as sb3_policies
+
+    from sb3_colregs.tesac import updates
+    from sb3_colregs.tesac.updates import FramePasses, SB3Passes, make_passes
+
+    # SB3's preprocess_obs casts Box observations to float32; on these float Boxes it is otherwise the identity.
+    for module in (sb3_policies, updates):
+        monkeypatch.setattr(module, "preprocess_obs", lambda obs, *args, **kwargs: obs)
+
+    models = []
+    for fast in (True, False):
+        model = _model(n_envs=1, policy_kwargs=_te_policy_kwargs(shared_encoder, th.optim.SGD), learning_starts=1000,
+                       batch_size=16, learning_rate=0.05)
+        model.learn(60)  # fills the buffer only (learning_starts not reached); identical in both models
+        model.fast_updates = fast
+        model.policy.double()
+        models.append(model)
+    batch = _double_batch(models[0].replay_buffer.sample(16))
+    assert type(make_passes(models[0].policy, batch.observations, batch.next_observations)) is FramePasses
+    assert type(make_passes(models[0].policy, batch.observations, batch.observations)) is SB3Passes  # no slide
+    before = [p.detach().clone() for p in models[0].policy.parameters()]
+    for model in models:
+        model.replay_buffer.sample = lambda *args, **kwargs: batch
+        th.manual_seed(5)
+        model.train(2, 16)
+    fast, ref = models
+    changed = 0
+    for p0, a, b in zip(before, fast.policy.parameters(), ref.policy.parameters()):
+        th.testing.assert_close(a - p0, b - p0, rtol=1e-9, atol=1e-12)
+        changed += int(not th.equal(a, p0))
+    assert changed > len(before) // 2  # the comparison is not between two untouched models
+    np.testing.assert_allclose(fast.replay_buffer.tree.priorities, ref.replay_buffer.tree.priorities, rtol=1e-9)
+
+
+def test_shared_critic_encoder_through_tesac(tmp_path: Path) -> None:
+    from sb3_colregs.nn import SharedEncoderPolicy
+
+    model = _model(n_envs=1, policy_kwargs=_te_policy_kwargs("critic"), learning_starts=30, batch_size=8)
+    assert type(model.policy) is SharedEncoderPolicy
+    encoder = model.critic.features_extractor
+    before = {k: p.detach().clone() for k, p in encoder.named_parameters()}
+    model.learn(45)
+    assert sum(not th.equal(before[k], p) for k, p in encoder.named_parameters()) > len(before) // 2
+    model.save(tmp_path / "shared.zip")
+    sac = SAC.load(tmp_path / "shared.zip", buffer_size=1, device="cpu")
+    assert type(sac.policy) is SharedEncoderPolicy
+    obs = _obs_batch(model, n=8)
+    np.testing.assert_array_equal(model.predict(obs, deterministic=True)[0], sac.predict(obs, deterministic=True)[0])
+    with pytest.raises(ValueError, match="shared_encoder"):
+        TESAC("MlpPolicy", make_venv(1, window=4), policy_kwargs=_te_policy_kwargs("critic"), device="cpu")

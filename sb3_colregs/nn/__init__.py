@@ -3,6 +3,7 @@
 from sb3_colregs.nn.edges import edge_features_torch
 from sb3_colregs.nn.extractor import ENCODERS, TEFeaturesExtractor
 from sb3_colregs.nn.gat import EdgeGATLayer, GATEncoder
+from sb3_colregs.nn.policies import SharedEncoderPolicy
 from sb3_colregs.nn.presets import PRESETS, get_preset, sac_kwargs
 from sb3_colregs.nn.temporal import (
     MLPTemporalEncoder,
@@ -18,6 +19,7 @@ __all__ = [
     "GATEncoder",
     "MLPTemporalEncoder",
     "RecurrentTemporalEncoder",
+    "SharedEncoderPolicy",
     "TEFeaturesExtractor",
     "TransformerTemporalEncoder",
     "edge_features_torch",

@@ -26,7 +26,7 @@ _IX, _IY, _IVX, _IVY = IDX["x"], IDX["y"], IDX["vx"], IDX["vy"]
 _IC, _IS = IDX["cos_psi"], IDX["sin_psi"]
 
 
-def edge_features_torch(nodes: th.Tensor, mask: th.Tensor) -> th.Tensor:
+def edge_features_torch(nodes: th.Tensor, mask: th.Tensor, nodes_masked: bool = False) -> th.Tensor:
     """Pairwise edge features from node kinematics (same definition as the numpy reference).
 
     Entry ``[..., i, j, :]`` describes vessel j as seen from vessel i: d (km), cos β, sin β
@@ -37,10 +37,12 @@ def edge_features_torch(nodes: th.Tensor, mask: th.Tensor) -> th.Tensor:
 
     :param nodes: (..., N, F) node features laid out as ``graph_features.NODE_FEATURES``.
     :param mask: (..., N) 1 for a real vessel, 0 for padding (any float or bool dtype).
+    :param nodes_masked: the caller has already zeroed the padded rows of ``nodes`` (skips that copy).
     :return: (..., N, N, 8) edge features in the dtype and on the device of ``nodes``.
     """
     real = mask > 0.5 if mask.dtype != th.bool else mask
-    nodes = th.where(real[..., None], nodes, th.zeros((), dtype=nodes.dtype, device=nodes.device))
+    if not nodes_masked:
+        nodes = th.where(real[..., None], nodes, th.zeros((), dtype=nodes.dtype, device=nodes.device))
     px, py = nodes[..., _IX] * POS_SCALE, nodes[..., _IY] * POS_SCALE
     vx, vy = nodes[..., _IVX] * VEL_SCALE, nodes[..., _IVY] * VEL_SCALE
     c, s = nodes[..., _IC], nodes[..., _IS]

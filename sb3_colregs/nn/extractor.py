@@ -27,7 +27,7 @@ the last Transformer layer only the newest token, because nothing else is read o
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, NamedTuple
 
 import torch as th
 from gymnasium import spaces
@@ -39,13 +39,31 @@ from sb3_colregs.nn.edges import N_EDGE_FEATURES, edge_features_torch
 from sb3_colregs.nn.gat import GATEncoder
 from sb3_colregs.nn.temporal import MLPTemporalEncoder, RecurrentTemporalEncoder, TransformerTemporalEncoder
 
-__all__ = ["ENCODERS", "OBS_KEYS", "TEFeaturesExtractor"]
+__all__ = ["ENCODERS", "OBS_KEYS", "FrameInputs", "TEFeaturesExtractor"]
 
 #: Temporal encoders accepted by ``encoder=``.
 ENCODERS: tuple[str, ...] = ("transformer", "lstm", "gru", "mlp")
 #: Keys the observation ``spaces.Dict`` must contain.
 OBS_KEYS: tuple[str, ...] = ("nodes", "mask", "rules", "ego")
 _NOGNN_AGGREGATIONS = ("flatten", "meanmax")
+
+
+class FrameInputs(NamedTuple):
+    """Weight-free inputs of :meth:`TEFeaturesExtractor.frame_tokens`, leading axes (B, T) = (batch, frames).
+
+    Padded vessel rows are zero in ``nodes`` and ``rule_in``; ``edges`` are zero on every pair with a padded
+    vessel. N may be below the space's N_max (trailing padding slots dropped).
+    """
+
+    nodes: th.Tensor  #: (B, T, N, F) node features
+    real: th.Tensor  #: (B, T, N) bool, True for a real vessel
+    edges: th.Tensor  #: (B, T, N, N, 8) edge features
+    rule_in: th.Tensor  #: (B, T, N - 1, R) responsibility codes of the targets
+    ego: th.Tensor  #: (B, T, F_ego) own-ship/path/land vector
+
+    def frames(self, index: slice) -> FrameInputs:
+        """:param index: a slice of the frame axis. :return: these inputs restricted to those frames."""
+        return FrameInputs(*(x[:, index] for x in self))
 
 
 def _masked_mean_max(x: th.Tensor, real: th.Tensor) -> th.Tensor:
@@ -225,31 +243,48 @@ class TEFeaturesExtractor(BaseFeaturesExtractor):
             )
         return {key: list(value) for key, value in self._attention.items()}
 
-    def forward(self, observations: dict[str, th.Tensor]) -> th.Tensor:
-        """:param observations: batched Dict observation (after SB3's ``preprocess_obs``).
-        :return: (B, features_dim) features."""
+    def prepare(self, observations: dict[str, th.Tensor]) -> FrameInputs:
+        """The parameter-free part of the pass: masked nodes, edge features, rule inputs, per frame.
+
+        Nothing here depends on the weights, so one result can feed several extractors (actor, critic,
+        target critic) and, prepared on the k + 1 distinct frames of an ``(obs, next_obs)`` window pair,
+        both windows (:meth:`FrameInputs.frames`). Vessel slots after the last real vessel of the whole
+        input are dropped (see :meth:`forward`).
+
+        :param observations: batched Dict observation (after SB3's ``preprocess_obs``), any window length T.
+        :return: the frame inputs, leading axes (B, T).
+        """
         nodes, mask, rules, ego = (observations[key] for key in OBS_KEYS)
-        b, k, n, f = nodes.shape
-        g = b * k
-        nodes = nodes.reshape(g, n, f)
-        real = mask.reshape(g, n) > 0.5
-        rules = rules.reshape(g, n, -1)
+        b, t, n = nodes.shape[:3]
+        real = mask > 0.5
         if self._trim_padding and not self.record_attention:
             # Padded rows contribute exact zeros, so vessel slots after the last real one in the whole
             # batch are dropped (the env lists targets first, padding last): at N_max = 8 with 2 targets
             # this is most of the GAT's work. Costs one host sync on CUDA.
-            used = real.any(dim=0).nonzero()
+            used = real.reshape(b * t, n).any(dim=0).nonzero()
             n_used = int(used.max()) + 1 if used.numel() else 1
             if n_used < n:
-                n, nodes, real, rules = n_used, nodes[:, :n_used], real[:, :n_used], rules[:, :n_used]
+                n, nodes, real, rules = n_used, nodes[:, :, :n_used], real[:, :, :n_used], rules[:, :, :n_used]
         zero = th.zeros((), dtype=nodes.dtype, device=nodes.device)
         nodes = th.where(real[..., None], nodes, zero)
-        edges = edge_features_torch(nodes, real)  # (G, N, N, 8)
+        edges = edge_features_torch(nodes, real, nodes_masked=True)  # (B, T, N, N, 8)
+        rule_in = th.where(real[..., 1:, None], rules[..., 1:, :], zero)
+        return FrameInputs(nodes, real, edges, rule_in, ego)
+
+    def frame_tokens(self, inputs: FrameInputs, spatial: list[th.Tensor] | None = None) -> th.Tensor:
+        """Per-frame part of the pass: environment, rule and ego branches fused into one token per frame.
+
+        :param inputs: from :meth:`prepare` (possibly a :meth:`FrameInputs.frames` slice).
+        :param spatial: if a list, receives the GAT attention weights (G, H, N, N) of each layer.
+        :return: (B, T, d_model) tokens.
+        """
+        b, t, n, f = inputs.nodes.shape
+        g = b * t
+        nodes = inputs.nodes.reshape(g, n, f)
+        real = inputs.real.reshape(g, n)
+        edges = inputs.edges.reshape(g, n, n, -1)
         os_edges = edges[:, 0, 1:]  # (G, N-1, 8): each target seen from the own ship
         targets = real[:, 1:]
-        spatial: list[th.Tensor] | None = [] if self.record_attention else None
-        temporal: list[th.Tensor] | None = [] if self.record_attention else None
-
         if self.gat is not None:
             scene = self.scene(self.gat(nodes, edges, real, spatial, own_ship_only=True)[:, 0])
         elif self.nognn_aggregation == "flatten":
@@ -259,12 +294,30 @@ class TEFeaturesExtractor(BaseFeaturesExtractor):
             emb = self.target_embed(th.cat([nodes[:, 1:], os_edges], dim=-1))
             scene = self.scene(th.cat([nodes[:, 0], _masked_mean_max(emb, targets)], dim=-1))
 
-        rule_in = th.where(targets[..., None], rules[:, 1:], zero)
+        rule_in = inputs.rule_in.reshape(g, n - 1, inputs.rule_in.shape[-1])
         rule_emb = self.rule_embed(th.cat([rule_in, os_edges], dim=-1))
         rule_vec = self.rule_pool(_masked_mean_max(rule_emb, targets))
-        tokens = self.fuse(th.cat([scene, rule_vec, self.ego_embed(ego.reshape(g, -1))], dim=-1))
-        out = self.head(self.temporal(tokens.view(b, k, -1), temporal))
+        tokens = self.fuse(th.cat([scene, rule_vec, self.ego_embed(inputs.ego.reshape(g, -1))], dim=-1))
+        return tokens.view(b, t, -1)
 
+    def encode_tokens(self, tokens: th.Tensor, temporal: list[th.Tensor] | None = None) -> th.Tensor:
+        """Temporal part of the pass: the window of k tokens to the features vector.
+
+        :param tokens: (B, k, d_model) from :meth:`frame_tokens`, oldest first.
+        :param temporal: if a list, receives the temporal attention weights of each layer.
+        :return: (B, features_dim) features.
+        """
+        return self.head(self.temporal(tokens, temporal))
+
+    def forward(self, observations: dict[str, th.Tensor]) -> th.Tensor:
+        """:meth:`prepare`, then :meth:`frame_tokens`, then :meth:`encode_tokens`.
+
+        :param observations: batched Dict observation (after SB3's ``preprocess_obs``).
+        :return: (B, features_dim) features."""
+        b, k = observations["nodes"].shape[:2]
+        spatial: list[th.Tensor] | None = [] if self.record_attention else None
+        temporal: list[th.Tensor] | None = [] if self.record_attention else None
+        out = self.encode_tokens(self.frame_tokens(self.prepare(observations), spatial), temporal)
         if spatial is not None and temporal is not None:
             self._attention = {
                 "spatial": [a.view(b, k, *a.shape[1:]) for a in spatial],

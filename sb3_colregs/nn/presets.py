@@ -103,15 +103,25 @@ def get_preset(name: str) -> dict[str, Any]:
     return copy.deepcopy(PRESETS[name])
 
 
-def sac_kwargs(name: str, **overrides: Any) -> dict[str, Any]:
+def sac_kwargs(name: str, *, shared_encoder: str | None = None, **overrides: Any) -> dict[str, Any]:
     """Keyword arguments for ``SAC("MultiInputPolicy", env, **sac_kwargs(name))`` (or TESAC).
 
     :param name: preset name.
+    :param shared_encoder: None (default): separate extractors for actor and critic, each trained by its own
+        loss. ``"actor"``: SB3's ``share_features_extractor=True`` (one extractor, trained by the actor loss only).
+        ``"critic"``: one extractor trained by the critic loss only, the actor on detached features
+        (:class:`~sb3_colregs.nn.policies.SharedEncoderPolicy`, SAC-AE/DrQ practice; sets
+        ``policy_kwargs["shared_encoder"]``, which TESAC understands and SB3's own policies reject: use TESAC or
+        ``SAC(SharedEncoderPolicy, ...)``). The shared layouts change what is learned and are options only.
     :param overrides: SAC kwargs that replace the preset's (e.g. ``buffer_size=10_000``).
     :return: the preset's SAC hyperparameters plus ``policy_kwargs`` naming :class:`TEFeaturesExtractor`.
+    :raises ValueError: for an unknown ``shared_encoder``.
     """
     from sb3_colregs.nn.extractor import TEFeaturesExtractor
+    from sb3_colregs.nn.policies import SHARED_ENCODER_MODES
 
+    if shared_encoder is not None and shared_encoder not in SHARED_ENCODER_MODES:
+        raise ValueError(f"shared_encoder must be None or one of {SHARED_ENCODER_MODES}, got {shared_encoder!r}")
     preset = get_preset(name)
     kwargs: dict[str, Any] = preset["sac_kwargs"]
     kwargs["policy_kwargs"] = {
@@ -119,5 +129,9 @@ def sac_kwargs(name: str, **overrides: Any) -> dict[str, Any]:
         "features_extractor_kwargs": preset["features_extractor_kwargs"],
         "net_arch": preset["net_arch"],
     }
+    if shared_encoder == "actor":
+        kwargs["policy_kwargs"]["share_features_extractor"] = True
+    elif shared_encoder == "critic":
+        kwargs["policy_kwargs"]["shared_encoder"] = "critic"
     kwargs.update(overrides)
     return kwargs

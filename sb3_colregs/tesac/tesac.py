@@ -5,8 +5,14 @@ through ``policy_kwargs``; this class adds what the extractor cannot: the paper'
 replay with three priority levels, on top of :class:`~sb3_colregs.tesac.buffers.FrameReplayBuffer`.
 
 Feature extractor sharing: SB3's SAC gives the actor and the critics separate extractors by default
-(``share_features_extractor=False``). Keep it so: with a shared extractor SAC updates it from the actor loss
-only (the critic optimiser excludes it), so the GAT/Transformer would never learn from the TD error.
+(``share_features_extractor=False``), and so does TE-SAC by default. SB3's shared extractor
+(``share_features_extractor=True``) is updated from the actor loss only (the critic optimiser excludes it), so the
+GAT/Transformer would never learn from the TD error; the opt-in ``shared_encoder="critic"``
+(:class:`~sb3_colregs.nn.policies.SharedEncoderPolicy`) is the other way round.
+
+Cost of a gradient step: with prioritized replay, the extractor passes of SB3's update are computed with shared
+frame inputs and tokens (:mod:`sb3_colregs.tesac.updates`; :attr:`TESAC.fast_updates`), same values up to float
+rounding. The uniform ablation runs SB3's ``train()`` unchanged.
 
 Checkpoints: a ``TESAC.save`` zip is an ordinary SAC zip plus a few attributes; it loads with
 ``stable_baselines3.SAC.load(path, buffer_size=1)`` (the saved ``replay_buffer_class`` is then built with
@@ -27,14 +33,16 @@ from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.noise import ActionNoise
 from stable_baselines3.common.type_aliases import GymEnv, MaybeCallback, Schedule
 from stable_baselines3.common.utils import polyak_update
-from stable_baselines3.sac.policies import SACPolicy
+from stable_baselines3.sac.policies import MultiInputPolicy, SACPolicy
 
+from sb3_colregs.nn.policies import SharedEncoderPolicy
 from sb3_colregs.tesac.buffers import (
     DEFAULT_LEVEL_FLOORS,
     FrameReplayBuffer,
     PrioritizedFrameReplayBuffer,
     validate_per_params,
 )
+from sb3_colregs.tesac.updates import SB3Passes, make_passes
 
 SelfTESAC = TypeVar("SelfTESAC", bound="TESAC")
 
@@ -73,7 +81,17 @@ class TESAC(SAC):
 
     ``replay_buffer_class`` may be a subclass of the buffer the flag selects; ``replay_buffer_kwargs`` are
     passed on (a ``seed`` for the buffer's generator defaults to ``seed``).
+
+    Shared encoder (an option; changes what is learned): with ``policy_kwargs["shared_encoder"] = "critic"``
+    (``sac_kwargs(preset, shared_encoder="critic")``) the policy ``"MultiInputPolicy"`` becomes
+    :class:`~sb3_colregs.nn.policies.SharedEncoderPolicy`: one extractor trained by the critic loss, the actor on
+    detached features. ``policy_kwargs["share_features_extractor"] = True`` is SB3's actor-trained sharing.
     """
+
+    #: With prioritized replay, compute the extractor passes of a gradient step with shared frame inputs and
+    #: tokens (:mod:`sb3_colregs.tesac.updates`; same values as SB3's passes up to float rounding). False: SB3's
+    #: calls (the reference the tests compare against).
+    fast_updates: bool = True
 
     def __init__(
         self,
@@ -145,6 +163,11 @@ class TESAC(SAC):
             kwargs.update(alpha=self.per_alpha, beta=self.per_beta0, eps=self.per_eps,
                           level_floors=self.per_level_floors)
         kwargs.update(replay_buffer_kwargs or {})
+        if (policy_kwargs or {}).get("shared_encoder") is not None:
+            if policy in ("MultiInputPolicy", MultiInputPolicy):
+                policy = SharedEncoderPolicy
+            elif not (isinstance(policy, type) and issubclass(policy, SharedEncoderPolicy)):
+                raise ValueError(f"policy_kwargs['shared_encoder'] needs policy 'MultiInputPolicy', got {policy!r}")
         super().__init__(
             policy,
             env,  # type: ignore[arg-type]
@@ -233,7 +256,10 @@ class TESAC(SAC):
             discounts = replay_data.discounts if replay_data.discounts is not None else self.gamma
             if self.use_sde:
                 self.actor.reset_noise()
-            actions_pi, log_prob = self.actor.action_log_prob(replay_data.observations)
+            passes = (make_passes if self.fast_updates else SB3Passes)(
+                self.policy, replay_data.observations, replay_data.next_observations
+            )
+            actions_pi, log_prob = passes.actor_obs()
             log_prob = log_prob.reshape(-1, 1)
 
             ent_coef_loss = None
@@ -251,13 +277,13 @@ class TESAC(SAC):
                 self.ent_coef_optimizer.step()
 
             with th.no_grad():
-                next_actions, next_log_prob = self.actor.action_log_prob(replay_data.next_observations)
-                next_q_values = th.cat(self.critic_target(replay_data.next_observations, next_actions), dim=1)
+                next_actions, next_log_prob = passes.actor_next()
+                next_q_values = th.cat(passes.target_q(next_actions), dim=1)
                 next_q_values, _ = th.min(next_q_values, dim=1, keepdim=True)
                 next_q_values = next_q_values - ent_coef * next_log_prob.reshape(-1, 1)
                 target_q_values = replay_data.rewards + (1 - replay_data.dones) * discounts * next_q_values
 
-            current_q_values = self.critic(replay_data.observations, replay_data.actions)
+            current_q_values = passes.critic_q(replay_data.actions)
             weights = replay_data.weights
             # IS-weighted version of SAC's 0.5 * sum_i mse(Q_i, y) (Schaul et al. 2016, Alg. 1).
             critic_loss = 0.5 * sum(
@@ -275,7 +301,7 @@ class TESAC(SAC):
             buffer.update_priorities(replay_data.indices, td)
             td_means.append(float(td.mean()))
 
-            q_values_pi = th.cat(self.critic(replay_data.observations, actions_pi), dim=1)
+            q_values_pi = th.cat(passes.critic_q_after_step(actions_pi), dim=1)
             min_qf_pi, _ = th.min(q_values_pi, dim=1, keepdim=True)
             actor_loss = (ent_coef * log_prob - min_qf_pi).mean()
             if self.bc_alpha is not None and self.demo_buffer is not None:
