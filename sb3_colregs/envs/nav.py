@@ -21,6 +21,7 @@ from sb3_colregs.envs.reward import (
     safety_term,
     total_reward,
 )
+from sb3_colregs.envs.rule_reward import VerdictLedger, shaping
 from sb3_colregs.navigation import COORDINATIONS, NavigationConfig, NavigationStack
 from sb3_colregs.planning.coordinator import Coordinator, CoordinatorConfig, Guidance, UnreachableGoalError
 from sb3_colregs.scenarios import GENERATORS, generate
@@ -149,7 +150,10 @@ class ColregsNavEnv(gym.Env):
     ## Rewards
 
     ``α·safety + β·compliance + γ·efficiency`` (α 1.5, β 1.0, γ 0.3): see :mod:`sb3_colregs.envs.reward`;
-    ``info["reward_terms"]`` holds the three unweighted terms every step.
+    ``info["reward_terms"]`` holds the three unweighted terms every step. With ``RewardConfig(compliance="rules")``
+    the compliance term is potential-based shaping plus the COLREGs scorer's verdict of each encounter, paid once
+    (:mod:`sb3_colregs.envs.rule_reward`; ``info["verdicts"]`` lists the encounters paid so far at the episode's
+    end).
 
     ## Starting State
 
@@ -305,6 +309,12 @@ class ColregsNavEnv(gym.Env):
         obs = self._builder.reset(self._frame())
         self._reference = RoleReference(world.n_targets)
         self._reference.update(world.roles, float(world.fleet.cog[0]), float(world.fleet.speed[0]))
+        self._potential = 0.0  # no role is latched before the first step's update has run
+        rc = cfg.reward
+        self._ledger = VerdictLedger(cfg.world.colregs, rc.c_verdict, rc.c_rule_score, rc.verdict_delay)
+        self._ledger.reset(world.n_targets)
+        cruise_power = float(world.energy.power(np.array([cruise]), np.zeros(1))[0])
+        self._cruise_step_energy = max(cruise_power * cfg.dt, 1e-9)
         self._episode_return = 0.0
         self._episode_over = False
         return obs, {"scenario": spec.name, "time_limit": self.time_limit, "route_length_m": route_length}
@@ -318,14 +328,16 @@ class ColregsNavEnv(gym.Env):
             raise RuntimeError("ColregsNavEnv: the episode has ended (terminated or truncated); call reset()")
         a = _checked_action(action)
         prev_goal, prev_speed = world.goal_distance, float(world.fleet.speed[0])
+        prev_energy = float(world.energy.energy_j[0])
         world.step(*self.action_to_commands(a), self.config.dt)
+        self._step_energy = float(world.energy.energy_j[0]) - prev_energy
         self._speed_cmd_frac = float(a[1])
         self.guidance = self.navigation.update(world)
         self._reference.update(world.roles, float(world.fleet.cog[0]), float(world.fleet.speed[0]))
         success = world.goal_distance <= self.config.goal_radius
         terminated = bool(success or world.collision or world.grounded or world.out_of_area)
         truncated = bool(not terminated and world.time >= self.time_limit)
-        reward, terms = self._reward(success, prev_goal, prev_speed)
+        reward, terms = self._reward(success, prev_goal, prev_speed, terminated, terminated or truncated)
         self._episode_return += reward
         near_miss = world.n_targets > 0 and float(world.ranges.min()) < self.config.world.colregs.r_min
         info: dict[str, Any] = {
@@ -338,13 +350,17 @@ class ColregsNavEnv(gym.Env):
         obs = self._builder.push(self._frame())
         self._episode_over = terminated or truncated
         if terminated or truncated:
+            if self.config.reward.compliance == "rules":
+                info["verdicts"] = list(self._ledger.paid)
             info["episode_metrics"] = self._episode_metrics(bool(success), truncated).to_dict()
             info["is_success"] = bool(success)
         return obs, float(reward), terminated, truncated, info
 
     # ------------------------------------------------------------------ internals
-    def _reward(self, success: bool, prev_goal: float, prev_speed: float) -> tuple[float, dict[str, float]]:
-        """The weighted reward and its three unweighted terms after a step."""
+    def _reward(self, success: bool, prev_goal: float, prev_speed: float, terminal: bool, done: bool
+                ) -> tuple[float, dict[str, float]]:
+        """The weighted reward and its three unweighted terms after a step (``terminal``: terminated; ``done``:
+        terminated or truncated)."""
         world, cfg = self.world, self.config
         rc, fleet, p = cfg.reward, world.fleet, world.params[0]
         collided = world.collision or world.grounded
@@ -354,9 +370,14 @@ class ColregsNavEnv(gym.Env):
         safety = safety_term(rc, collided or world.out_of_area, world.dcpa, at_risk)
         course_change, speed_change = self._reference.changes(float(fleet.cog[0]), float(fleet.speed[0]))
         compliance = compliance_term(rc, world.roles, course_change, speed_change, world.dcpa, world.ranges)
+        if rc.compliance == "rules":
+            potential, compliance = compliance, shaping(compliance, self._potential, rc.shaping_gamma, terminal)
+            self._potential = potential
+            compliance += self._ledger.update(world, done)
         accel = abs(float(fleet.speed[0]) - prev_speed) / cfg.dt
         efficiency = efficiency_term(rc, prev_goal - world.goal_distance, self.guidance.cross_track_error,
-                                     float(fleet.rudder[0]) / p.delta_max, min(accel / p.accel_max, 1.0), success)
+                                     float(fleet.rudder[0]) / p.delta_max, min(accel / p.accel_max, 1.0), success,
+                                     self._step_energy / self._cruise_step_energy)
         reward = total_reward(rc, safety, compliance, efficiency)
         return reward, {"safety": safety, "compliance": compliance, "efficiency": efficiency}
 

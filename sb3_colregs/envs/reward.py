@@ -18,10 +18,17 @@ starboard, ΔU/U = relative speed change)
     * stand-on roles (Rule 17): ``−C_so · min(1, |Δχ|/Δχ_ref + |ΔU/U|/ΔU_ref)``; the penalty is waived once the
       give-way ship has clearly failed to act (range inside the stage-3 range and DCPA below D_safe: Rule 17(a)(ii));
     * 0 without risk. Δχ_ref = 30° is the Rule 8 "readily apparent" course change (``docs/reference/colregs.md``).
+    * ``compliance="rules"`` (not the paper's; :mod:`sb3_colregs.envs.rule_reward`): the term above becomes the
+      potential of a potential-based shaping, and every encounter is paid once with the COLREGs scorer's
+      verdict and continuous score, the logic that evaluates the controller.
 Efficiency
     goal progress ``(d(t−1) − d(t))/progress_scale`` − ``C_path·|CTE|/cte_scale`` − ``C_control·(|δ|/δ_max +
-    |U'|/a_max)`` + ``R_goal`` on arrival. The paper writes the control-effort term multiplied by the cross-track
-    error, which makes the effort free on the path; we read it as a typo and penalise effort everywhere.
+    |U'|/a_max)`` − ``C_energy·E/E_cruise`` + ``R_goal`` on arrival. The paper writes the control-effort term
+    multiplied by the cross-track error, which makes the effort free on the path; we read it as a typo and
+    penalise effort everywhere. The energy part (not in the paper's reward; 0 by default) charges the step's
+    propulsion energy E (:mod:`sb3_colregs.world.energy`) in units of E_cruise, the energy of the same step at
+    the scenario's cruise speed with the rudder amidships: sailing faster than cruise costs more per metre (the
+    resistance grows with U²), so the agent can trade time for energy, which the paper claims it does.
 """
 
 from __future__ import annotations
@@ -33,6 +40,9 @@ import numpy as np
 
 from sb3_colregs.colregs import Encounter
 from sb3_colregs.units import wrap_to_pi
+
+#: Values of :attr:`RewardConfig.compliance`.
+COMPLIANCE_MODES: tuple[str, ...] = ("paper", "rules")
 
 
 @dataclass(frozen=True)
@@ -55,6 +65,14 @@ class RewardConfig:
     :param cte_scale: metres of cross-track error per unit of path penalty.
     :param c_control: C_control, control-effort penalty.
     :param r_goal: terminal reward on reaching the goal.
+    :param compliance: ``"paper"`` (the per-step term above) or ``"rules"`` (shaping + the scorer's verdict per
+        encounter, :mod:`sb3_colregs.envs.rule_reward`).
+    :param c_verdict: ``"rules"``: reward of a compliant encounter, penalty of a failed one.
+    :param c_rule_score: ``"rules"``: weight of the continuous score's shortfall ``score − 1``.
+    :param shaping_gamma: ``"rules"``: discount of the potential-based shaping (the agent's γ, 0.99), in (0, 1].
+    :param verdict_delay: ``"rules"``: s after a release before the encounter is scored (the scorer's 10 s
+        course filter).
+    :param c_energy: C_energy, weight of the step's propulsion energy in units of the cruise-speed step energy.
     """
 
     alpha: float = 1.5
@@ -73,10 +91,21 @@ class RewardConfig:
     cte_scale: float = 100.0
     c_control: float = 0.05
     r_goal: float = 100.0
+    compliance: str = "paper"
+    c_verdict: float = 20.0
+    c_rule_score: float = 20.0
+    shaping_gamma: float = 0.99
+    verdict_delay: float = 10.0
+    c_energy: float = 0.0
 
     def __post_init__(self) -> None:
-        positive = {"d_safe", "course_change_ref", "speed_change_ref", "progress_scale", "cte_scale", "stage3_range"}
+        if self.compliance not in COMPLIANCE_MODES:
+            raise ValueError(f"RewardConfig.compliance must be one of {COMPLIANCE_MODES}, got {self.compliance!r}")
+        positive = {"d_safe", "course_change_ref", "speed_change_ref", "progress_scale", "cte_scale", "stage3_range",
+                    "shaping_gamma"}
         for f in fields(self):
+            if f.name == "compliance":
+                continue
             value = getattr(self, f.name)
             if not isinstance(value, (int, float)) or not math.isfinite(value):
                 raise ValueError(f"RewardConfig.{f.name} must be a finite number, got {value!r}")
@@ -84,8 +113,10 @@ class RewardConfig:
                 raise ValueError(f"RewardConfig.{f.name} must be > 0, got {value}")
             if value < 0:
                 raise ValueError(f"RewardConfig.{f.name} must be >= 0, got {value}")
+        if self.shaping_gamma > 1.0:
+            raise ValueError(f"RewardConfig.shaping_gamma must be in (0, 1], got {self.shaping_gamma}")
 
-    def to_dict(self) -> dict[str, float]:
+    def to_dict(self) -> dict[str, float | str]:
         """Plain dict of all constants (for logs and Optuna studies)."""
         return asdict(self)
 
@@ -178,7 +209,8 @@ def compliance_term(
 
 
 def efficiency_term(
-    cfg: RewardConfig, progress_m: float, cte_m: float, rudder_frac: float, accel_frac: float, reached_goal: bool
+    cfg: RewardConfig, progress_m: float, cte_m: float, rudder_frac: float, accel_frac: float, reached_goal: bool,
+    energy_frac: float = 0.0,
 ) -> float:
     """Efficiency term R_efficiency (before the γ weight).
 
@@ -188,10 +220,11 @@ def efficiency_term(
     :param rudder_frac: |δ|/δ_max in [0, 1].
     :param accel_frac: |U'|/a_max in [0, 1].
     :param reached_goal: the goal was reached this step.
+    :param energy_frac: E/E_cruise, the step's propulsion energy over that of a cruise-speed step (module docstring).
     :return: the efficiency term.
     """
     value = progress_m / cfg.progress_scale - cfg.c_path * abs(cte_m) / cfg.cte_scale
-    value -= cfg.c_control * (abs(rudder_frac) + abs(accel_frac))
+    value -= cfg.c_control * (abs(rudder_frac) + abs(accel_frac)) + cfg.c_energy * energy_frac
     if reached_goal:
         value += cfg.r_goal
     return value
