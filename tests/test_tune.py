@@ -323,3 +323,14 @@ def _frozen_kwargs(t: optuna.trial.FrozenTrial) -> dict:
             "datetime_complete": t.datetime_complete, "params": t.params, "distributions": t.distributions,
             "user_attrs": t.user_attrs, "system_attrs": t.system_attrs, "intermediate_values": t.intermediate_values,
             "trial_id": t._trial_id}
+
+
+def test_trial_weights_keep_the_users_other_reward_settings() -> None:
+    """A study over α, β, γ must not drop e.g. ``compliance="rules"`` given in ``--env-kwargs``."""
+    from sb3_colregs.envs.reward import RewardConfig
+
+    w = {"alpha": 2.0, "beta": 0.5, "gamma": 0.1}
+    for base in ({"compliance": "rules", "c_energy": 0.3}, RewardConfig(compliance="rules", c_energy=0.3)):
+        r = weights_study.weighted_reward(base, w)
+        assert (r.alpha, r.beta, r.gamma, r.compliance, r.c_energy) == (2.0, 0.5, 0.1, "rules", 0.3)
+    assert weights_study.weighted_reward(None, w) == RewardConfig(**w)

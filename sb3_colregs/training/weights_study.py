@@ -16,9 +16,10 @@ The study around the trials (Optuna storage, samplers, resumption, result files)
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -206,7 +207,7 @@ def train_and_evaluate(
     from sb3_colregs.tesac.callbacks import evaluate_episodes
 
     resolved = cfg.resolve_model()
-    train_kwargs = {**cfg.env_kwargs, "reward": RewardConfig(**weights)}
+    train_kwargs = {**cfg.env_kwargs, "reward": weighted_reward(cfg.env_kwargs.get("reward"), weights)}
     venv = build_vec_env(cfg.env_id, resolved.n_envs, seed, train_kwargs, None, False)
     eval_env = build_vec_env(cfg.env_id, 1, EVAL_SEED_OFFSET + seed, dict(cfg.env_kwargs), None, False, "dummy")
     try:
@@ -224,6 +225,21 @@ def train_and_evaluate(
     summary = {"seed": seed, **aggregate_episodes(episodes), "eval_mean_reward": rates["mean_reward"],
                "train_time_s": train_time, "model": str(save_path) if save_path is not None else None}
     return summary, episodes
+
+
+def weighted_reward(base: RewardConfig | Mapping[str, Any] | None, weights: Mapping[str, float]) -> RewardConfig:
+    """The env's reward settings (``env_kwargs["reward"]``: a RewardConfig, a dict of its fields or None for the
+    defaults) with the trial's α, β, γ: the other settings (e.g. ``compliance="rules"``) stay the user's.
+
+    :param base: the reward settings of ``env_kwargs``.
+    :param weights: ``{"alpha": α, "beta": β, "gamma": γ}``.
+    :return: the reward of the trial.
+    """
+    if base is None:
+        return RewardConfig(**weights)
+    if isinstance(base, RewardConfig):
+        return dataclasses.replace(base, **weights)
+    return RewardConfig(**{**dict(base), **weights})
 
 
 def check_buildable(cfg: TuneConfig) -> None:
