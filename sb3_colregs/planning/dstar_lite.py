@@ -23,13 +23,27 @@ lists for ``g``/``rhs``/costs, ``heapq`` with lazy deletion (an entry is live if
 entry, stale entries are compacted once they dominate), local-variable binding and an inlined ``UpdateVertex``.
 Path extraction re-uses the tail of the previous path from the first vertex after which nothing changed, so a
 replan while the ship advances walks only the part of the route in front of the change.
+
+Backends: ``backend="python"`` runs the methods of this module; ``backend="numba"`` runs the same algorithm
+compiled (:mod:`sb3_colregs.planning._dstar_numba`: ComputeShortestPath, path extraction and the ``rhs`` repair
+of :meth:`DStarLite.update_costs`), with numpy arrays for the state. The compiled kernels do the same float
+operations in the same order, so both give bit-identical ``g``/``rhs``, paths, costs and ``stats``, budgets
+included (``tests/test_dstar_numba.py``; the Python backend is the oracle). ``backend="auto"`` (the default,
+see :func:`set_default_backend`) uses numba, or, if numba cannot be imported, the Python backend with a
+``RuntimeWarning``: numba is a declared dependency, but its wheels lag new CPython releases by months, and the
+Python backend computes the very same numbers, only 10-20x slower, so falling back is safe and the warning says
+why the planner is slow. ``backend="numba"`` raises ``ImportError`` instead. The first numba planner of a fresh
+checkout compiles the kernels (~5-10 s); ``cache=True`` keeps the machine code in ``__pycache__``, so later
+processes load it in well under a second.
 """
 
 from __future__ import annotations
 
 import heapq
 import math
+import warnings
 from collections.abc import Sequence
+from types import ModuleType
 
 import numpy as np
 
@@ -42,6 +56,51 @@ _COMPACT_MIN = 1 << 16
 
 Cell = tuple[int, int]
 
+#: Backend names accepted by :class:`DStarLite` (module docstring).
+BACKENDS: tuple[str, ...] = ("auto", "numba", "python")
+_default_backend = "auto"
+# The numba kernels module once imported, or the ImportError of the one attempt per process.
+_kernels: ModuleType | ImportError | None = None
+
+
+def set_default_backend(backend: str) -> None:
+    """Set the backend of planners built without an explicit ``backend`` (e.g. inside an env's coordinator).
+
+    :param backend: ``"auto"``, ``"numba"`` or ``"python"`` (module docstring).
+    :raises ValueError: for another name.
+    """
+    global _default_backend
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+    _default_backend = backend
+
+
+def default_backend() -> str:
+    """The backend used when a planner is built with ``backend=None``."""
+    return _default_backend
+
+
+def _numba_kernels(required: bool) -> ModuleType | None:
+    """The compiled kernels, or None (with a warning) when numba is missing and not ``required``."""
+    global _kernels
+    if _kernels is None:
+        try:
+            # Imported on first use, not with this module: numba's import costs ~0.5 s in every process.
+            from sb3_colregs.planning import _dstar_numba
+
+            _kernels = _dstar_numba
+        except ImportError as err:
+            _kernels = err
+    if isinstance(_kernels, ModuleType):
+        return _kernels
+    err = _kernels
+    if required:
+        raise ImportError(f"DStarLite(backend='numba') needs numba, which failed to import ({err}); "
+                          "install it (pip install numba) or use backend='python'") from err
+    warnings.warn(f"numba failed to import ({err}): DStarLite runs its pure-Python backend (the same results, "
+                  "10-20x slower); install numba (pip install numba) to compile it", RuntimeWarning, stacklevel=4)
+    return None
+
 
 class DStarLite:
     """Incremental shortest paths from a moving start to a fixed goal on a grid (optimised D* Lite).
@@ -53,7 +112,11 @@ class DStarLite:
     :param current: optional (rows, cols, 2) current (north, east) in m/s; edge costs become travel times.
     :param speed: ship speed through the water (m/s); required with ``current``.
     :param cell_size: cell edge length (m).
-    :raises ValueError: invalid grid values, connectivity, current/speed, or a start/goal outside the grid or blocked.
+    :param backend: ``"auto"`` (numba if importable, else Python with a warning), ``"numba"`` or ``"python"``
+        (module docstring); None: :func:`default_backend`.
+    :raises ValueError: invalid grid values, connectivity, current/speed, backend, or a start/goal outside the grid
+        or blocked.
+    :raises ImportError: ``backend="numba"`` without an importable numba.
     """
 
     def __init__(
@@ -65,24 +128,35 @@ class DStarLite:
         current: np.ndarray | None = None,
         speed: float | None = None,
         cell_size: float = 1.0,
+        backend: str | None = None,
     ) -> None:
         graph = GridGraph(cost_grid, connectivity=connectivity, current=current, speed=speed, cell_size=cell_size)
-        self._init_from_graph(graph, start, goal)
+        self._init_from_graph(graph, start, goal, backend)
 
     @classmethod
-    def from_graph(cls, graph: GridGraph, start: tuple[int, int], goal: tuple[int, int]) -> DStarLite:
+    def from_graph(
+        cls, graph: GridGraph, start: tuple[int, int], goal: tuple[int, int], backend: str | None = None
+    ) -> DStarLite:
         """Planner on an existing :class:`GridGraph` (shared, not copied: cost updates go through this planner).
 
         :param graph: the grid graph.
         :param start: start cell.
         :param goal: goal cell.
+        :param backend: as in the constructor.
         :return: a planner with a fresh search state.
         """
         planner = cls.__new__(cls)
-        planner._init_from_graph(graph, start, goal)
+        planner._init_from_graph(graph, start, goal, backend)
         return planner
 
-    def _init_from_graph(self, graph: GridGraph, start: Sequence[int], goal: Sequence[int]) -> None:
+    def _init_from_graph(
+        self, graph: GridGraph, start: Sequence[int], goal: Sequence[int], backend: str | None = None
+    ) -> None:
+        if backend is None:
+            backend = _default_backend
+        if backend not in BACKENDS:
+            raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+        kernels = None if backend == "python" else _numba_kernels(required=backend == "numba")
         self._graph = graph
         start_idx = self._free_index(start, "start")
         self._goal = self._free_index(goal, "goal")
@@ -100,6 +174,7 @@ class DStarLite:
                       if not (di and dj)]
         self._diag = [d for d, (di, dj) in zip(self._dirs, graph.moves) if di and dj]
         self.stats: dict[str, int] = {"expansions": 0, "last_expansions": 0, "tie_rescans": 0, "plans": 0}
+        self._nb: _NumbaState | None = None if kernels is None else _NumbaState(graph, kernels)
         self._set_start_index(start_idx)
         self.reset()
 
@@ -118,6 +193,11 @@ class DStarLite:
 
     def reset(self) -> None:
         """Discard the search state (``g``, ``rhs``, queue, ``km``): the next :meth:`plan` searches from scratch."""
+        if self._nb is not None:
+            self._km = 0.0
+            self._tick = 1
+            self._nb.reset(self._goal, int(self._h(self._goal) * self._invq))
+            return
         n = self._graph.size
         self._g: list[float] = [INF] * n
         self._rhs: list[float] = [INF] * n
@@ -137,6 +217,11 @@ class DStarLite:
         self._heap.append(entry)
 
     # ------------------------------------------------------------------ public API
+    @property
+    def backend(self) -> str:
+        """The backend that runs the search: ``"numba"`` or ``"python"``."""
+        return "python" if self._nb is None else "numba"
+
     @property
     def graph(self) -> GridGraph:
         """The grid graph (edge-cost model) the planner searches."""
@@ -159,10 +244,14 @@ class DStarLite:
 
     def g_value(self, cell: Sequence[int]) -> float:
         """``g`` of a cell (cost-to-goal estimate of the last expansion)."""
+        if self._nb is not None:
+            return float(self._nb.g[self._graph.index(cell)])
         return self._g[self._graph.index(cell)]
 
     def rhs_value(self, cell: Sequence[int]) -> float:
         """``rhs`` of a cell (one-step look-ahead cost to the goal; ``inf`` at the start means no path)."""
+        if self._nb is not None:
+            return float(self._nb.rhs[self._graph.index(cell)])
         return self._rhs[self._graph.index(cell)]
 
     def step_cost(self, a: Sequence[int], b: Sequence[int]) -> float:
@@ -199,6 +288,9 @@ class DStarLite:
         changed = self._graph.set_costs(cells, new_costs)
         if not changed:
             return
+        if self._nb is not None:
+            self._nb.repair_rhs(changed, self._goal, self._start_rc, self._km, self._tick)
+            return
         offsets = self._graph.offsets
         tails = set(changed)
         for x in changed:
@@ -232,9 +324,12 @@ class DStarLite:
         self.stats["last_expansions"] = self.stats["expansions"] - before
         self._maybe_compact()
         path, steps = found
-        if not path:
+        if len(path) == 0:
             return [], INF
         width = self._graph.width
+        if isinstance(path, np.ndarray):
+            rows, cols = np.divmod(path, width)
+            return list(zip((rows - 1).tolist(), (cols - 1).tolist())), math.fsum(steps.tolist())
         cells = [(r - 1, c - 1) for r, c in (divmod(i, width) for i in path)]
         return cells, math.fsum(steps)
 
@@ -307,6 +402,11 @@ class DStarLite:
         :param max_expansions: stop after this many expansions (negative: no limit).
         :return: False if stopped by ``max_expansions`` before the search was complete.
         """
+        if self._nb is not None:
+            done, expanded = self._nb.compute(self._start, self._goal, self._start_rc, self._km, self._tick,
+                                              extra_buckets, max_expansions)
+            self.stats["expansions"] += expanded
+            return done
         cost = self._graph.cost
         width = self._graph.width
         orth = self._orth
@@ -441,7 +541,9 @@ class DStarLite:
         return done
 
     def _maybe_compact(self) -> None:
-        """Drop stale (lazily deleted) heap entries once they dominate the heap."""
+        """Drop stale (lazily deleted) heap entries once they dominate the heap (the numba heap does it itself)."""
+        if self._nb is not None:
+            return
         heap = self._heap
         if len(heap) > self._compact_at:
             entries = self._entry
@@ -450,15 +552,20 @@ class DStarLite:
             self._heap = live
             self._compact_at = max(_COMPACT_MIN, 4 * len(live))
 
-    def _extract(self) -> tuple[list[int], list[float]] | None:
+    def _extract(self) -> tuple[list[int], list[float]] | tuple[np.ndarray, np.ndarray] | None:
         """Path from the start: greedy ``argmin c + g`` walk, re-using the still valid tail of the last path.
 
         The walk stops at the goal or at a vertex of the cached path from which on no vertex changed ``g`` and no
         edge changed cost since that path was extracted: that suffix costs the unchanged, correct ``g`` of the
         vertex and is therefore still optimal.
 
-        :return: (flat indices, step costs), ``([], [])`` if unreachable, ``None`` on an inconsistent vertex.
+        :return: (flat indices, step costs), ``([], [])`` if unreachable, ``None`` on an inconsistent vertex (the
+            numba backend returns arrays).
         """
+        if self._nb is not None:
+            tick = self._tick
+            self._tick = tick + 1
+            return self._nb.extract(self._start, self._goal, tick)
         g = self._g
         rhs = self._rhs
         s = self._start
@@ -515,5 +622,94 @@ class DStarLite:
             path.append(t_best)
             steps.append(c_best)
             s = t_best
+        self._cache = (path, steps, tick)
+        return path, steps
+
+
+class _NumbaState:
+    """Search state of the numba backend (arrays) and the glue to the kernels of :mod:`._dstar_numba`.
+
+    :param graph: the grid graph (its numpy mirrors ``cost_np`` and ``factor_np`` are read, never written).
+    :param kernels: the kernels module.
+    """
+
+    #: Initial heap rows (the heap grows by doubling, after compacting stale entries).
+    _HEAP_ROWS = 4096
+
+    def __init__(self, graph: GridGraph, kernels: ModuleType) -> None:
+        self._k = kernels
+        self._graph = graph
+        moves = graph.moves
+        self._offsets = np.asarray(graph.offsets, dtype=np.int64)
+        self._side1 = np.asarray([s[0] for s in graph.side], dtype=np.int64)
+        self._side2 = np.asarray([s[1] for s in graph.side], dtype=np.int64)
+        self._opposite = np.asarray(graph.opposite, dtype=np.int64)
+        self._orth = np.asarray([d for d, (di, dj) in enumerate(moves) if not (di and dj)], dtype=np.int64)
+        self._diag = np.asarray([d for d, (di, dj) in enumerate(moves) if di and dj], dtype=np.int64)
+        self._invq = 1.0 / (KEY_QUANTUM * graph.h_scale)
+        self._hs = float(graph.h_scale)
+        self._hx = float(graph.h_scale * graph.diag_extra)
+        size = graph.size
+        self.g = np.full(size, INF)
+        self.rhs = np.full(size, INF)
+        self._cur = np.full(size, -1, dtype=np.int64)
+        self._stamp = np.zeros(size, dtype=np.int64)
+        self._mark = np.full(size, -1, dtype=np.int64)
+        self._heap = np.empty((self._HEAP_ROWS, 4))
+        self._n = 0
+        self._next_ver = 0
+        self._no_path = np.empty(0, dtype=np.int64)
+        self._no_steps = np.empty(0)
+        self._cache: tuple[np.ndarray, np.ndarray, int] | None = None
+
+    def reset(self, goal: int, goal_key: int) -> None:
+        """Fresh state: all ``g``/``rhs`` infinite, ``rhs(goal) = 0``, the goal alone in the heap.
+
+        :param goal: goal vertex.
+        :param goal_key: its quantised first key component (a Python int).
+        """
+        self.g.fill(INF)
+        self.rhs.fill(INF)
+        self._cur.fill(-1)
+        self._stamp.fill(0)
+        self._cache = None
+        self.rhs[goal] = 0.0
+        self._heap[0] = (float(goal_key), 0.0, float(goal), 0.0)
+        self._cur[goal] = 0
+        self._n = 1
+        self._next_ver = 1
+
+    def compute(self, start: int, goal: int, start_rc: tuple[int, int], km: float, tick: int, extra_buckets: int,
+                max_expansions: int) -> tuple[bool, int]:
+        """Run the compiled ComputeShortestPath; return ``(done, expansions)`` (arguments as the Python method)."""
+        graph = self._graph
+        done, expanded, self._heap, self._n, self._next_ver = self._k.compute_shortest_path(
+            graph.cost_np, graph.factor_np, self._offsets, self._side1, self._side2, self._opposite, self._orth,
+            self._diag, self.g, self.rhs, self._cur, self._stamp, self._heap, self._n, self._next_ver,
+            graph.width, start, goal, start_rc[0], start_rc[1], float(km), self._invq, self._hs, self._hx,
+            tick, int(extra_buckets), int(max_expansions))
+        return bool(done), int(expanded)
+
+    def repair_rhs(self, changed: list[int], goal: int, start_rc: tuple[int, int], km: float, tick: int) -> None:
+        """Stamp and repair ``rhs`` of the tails of every edge changed by the cells ``changed`` (flat indices)."""
+        graph = self._graph
+        self._heap, self._n, self._next_ver = self._k.repair_rhs(
+            graph.cost_np, graph.factor_np, self._offsets, self._side1, self._side2, self.g, self.rhs, self._cur,
+            self._stamp, self._mark, self._heap, self._n, self._next_ver, np.asarray(changed, dtype=np.int64),
+            graph.width, goal, start_rc[0], start_rc[1], float(km), self._invq, self._hs, self._hx, tick)
+
+    def extract(self, start: int, goal: int, tick: int) -> tuple[np.ndarray, np.ndarray] | None:
+        """Compiled path extraction with the path cache; as ``DStarLite._extract`` (``tick`` already advanced)."""
+        if self.rhs[start] == INF:
+            self._cache = None
+            return self._no_path, self._no_steps
+        graph = self._graph
+        cache = self._cache
+        old_path, old_steps, old_tick = (self._no_path, self._no_steps, 0) if cache is None else cache
+        ok, path, steps = self._k.extract(
+            graph.cost_np, graph.factor_np, self._offsets, self._side1, self._side2, self.g, self.rhs, self._stamp,
+            self._mark, start, goal, old_path, old_steps, old_tick, cache is not None)
+        if not ok:
+            return None
         self._cache = (path, steps, tick)
         return path, steps

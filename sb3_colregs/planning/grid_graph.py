@@ -109,13 +109,22 @@ class GridGraph:
         padded[1:-1, 1:-1] = grid
         #: Flat padded cost multipliers (Python floats for fast scalar access).
         self.cost: list[float] = padded.ravel().tolist()
+        #: The same as a float64 array for compiled code; :meth:`set_costs` keeps both in step (write costs only
+        #: through it: a graph may be shared by several planners).
+        self.cost_np: np.ndarray = padded.ravel()
         self.offsets: list[int] = [di * width + dj for di, dj in self.moves]
         # Orthogonal cells beside a diagonal move; for orthogonal moves the target cell itself (checked anyway).
         self.side: list[tuple[int, int]] = [
             (di * width, dj) if di and dj else (di * width + dj, di * width + dj) for di, dj in self.moves
         ]
         self.opposite: list[int] = [self.moves.index((-di, -dj)) for di, dj in self.moves]
-        self.factor: list[list[float]] = self._edge_factors(current)
+        factor_np = self._edge_factors(current)
+        #: (directions, size) edge factors ``factor_np[d, a]`` for compiled code (never change after construction).
+        self.factor_np: np.ndarray = factor_np
+        #: Per direction, the edge factors as Python floats (``factor[d][a] = factor_np[d, a]``).
+        self.factor: list[list[float]] = [
+            [float(row[0])] * self.size if row.min() == row.max() else row.tolist() for row in factor_np
+        ]
         if self.speed is None:
             self.h_scale = self.cell_size
         else:
@@ -125,16 +134,16 @@ class GridGraph:
         self.diag_extra = SQRT2 - 1.0 if connectivity == 8 else 1.0
 
     # ------------------------------------------------------------------ construction helpers
-    def _edge_factors(self, current: np.ndarray | None) -> list[list[float]]:
+    def _edge_factors(self, current: np.ndarray | None) -> np.ndarray:
         """Per direction, ``L · cell_size / (2 G)`` for the edge leaving each padded cell (inf if impassable)."""
-        factors = []
-        for di, dj in self.moves:
+        factors = np.empty((len(self.moves), self.size))
+        for d, (di, dj) in enumerate(self.moves):
             length = math.hypot(di, dj) * self.cell_size
             if self.speed is None:
-                factors.append([0.5 * length] * self.size)
+                factors[d] = 0.5 * length
                 continue
             if current is None:
-                factors.append([0.5 * length / self.speed] * self.size)
+                factors[d] = 0.5 * length / self.speed
                 continue
             fac = np.full((self.rows + 2, self.width), np.inf)
             # Cells a whose neighbour b = a + (di, dj) is inside the grid.
@@ -153,7 +162,7 @@ class GridGraph:
             with np.errstate(divide="ignore"):
                 inner = np.where(ok, 0.5 * length / np.where(ok, ground, 1.0), np.inf)
             fac[1 + a_rows.start : 1 + a_rows.stop, 1 + a_cols.start : 1 + a_cols.stop] = inner
-            factors.append(fac.ravel().tolist())
+            factors[d] = fac.ravel()
         return factors
 
     # ------------------------------------------------------------------ indices
@@ -241,10 +250,12 @@ class GridGraph:
             raise ValueError(f"cell {(int(rows[k]), int(cols[k]))} is outside the {self.rows}x{self.cols} grid")
         flat = ((rows + 1) * self.width + cols + 1).tolist()
         cost = self.cost
+        cost_np = self.cost_np
         changed: dict[int, None] = {}
         for idx, value in zip(flat, costs_arr.tolist()):
             if cost[idx] != value:
                 cost[idx] = value
+                cost_np[idx] = value
                 changed[idx] = None
         return list(changed)
 

@@ -106,6 +106,7 @@ class TwoLevelPlanner:
     :param speed: speed through the water (m/s); required with ``current``.
     :param cell_size: cell edge length (m).
     :param config: switch thresholds (:class:`TwoLevelConfig`).
+    :param backend: D* Lite backend, as in :class:`DStarLite` (None: the process default).
     """
 
     def __init__(
@@ -118,9 +119,10 @@ class TwoLevelPlanner:
         speed: float | None = None,
         cell_size: float = 1.0,
         config: TwoLevelConfig | None = None,
+        backend: str | None = None,
     ) -> None:
         self.config = config if config is not None else TwoLevelConfig()
-        self._planner = DStarLite(cost_grid, start, goal, connectivity, current, speed, cell_size)
+        self._planner = DStarLite(cost_grid, start, goal, connectivity, current, speed, cell_size, backend=backend)
         #: Number of updates repaired incrementally / answered by a fresh search.
         self.incremental_replans = 0
         self.fresh_replans = 0
