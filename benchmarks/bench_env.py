@@ -1,6 +1,7 @@
 """Benchmark of the full ``env.step`` (world, coordinator, EKF radar fixes, reward, observation window, metrics).
 
     python benchmarks/bench_env.py [--steps 2000] [--repeats 5] [--warmup 200] [--case crossing random20]
+        [--backend numba python]
 
 Cases: ``crossing`` is ``gymnasium.make("ColregsCrossing-v0")`` (5 vessels, max_vessels 8);
 ``random20`` is ``gymnasium.make("ColregsNav-v0", scenario="random", scenario_kwargs={"n_targets": 19},
@@ -14,7 +15,8 @@ instead. When an episode ends the env is reset; the reset is not part of the ste
 around each ``env.step`` only) but is timed and reported separately. Each repeat builds a fresh env (reset seed
 = repeat index), runs ``--warmup`` untimed steps, then ``--steps`` timed steps. Reported: the median (and min)
 over repeats of steps/s (also without the steps in which the coordinator replanned the global route, which
-cost ~0.1-1 s each), and the median reset time over every reset of the run.
+cost ~0.1-1 s each), and the median reset time over every reset of the run. ``--backend`` runs the whole
+benchmark once per D* Lite backend of the coordinator's planner, one after the other in this process.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ import gymnasium as gym
 import numpy as np
 
 import sb3_colregs  # noqa: F401  (registers the envs)
+from sb3_colregs.planning import dstar_lite
 
 CASES: dict[str, dict[str, Any]] = {
     "crossing": {"id": "ColregsCrossing-v0"},
@@ -98,9 +101,21 @@ def main() -> None:
     p.add_argument("--controller", choices=("heading", "random"), default="heading")
     p.add_argument("--noise", type=float, default=0.1, help="uniform action noise of the heading controller")
     p.add_argument("--unwrapped", action="store_true", help="time env.unwrapped.step (no gymnasium wrappers)")
+    p.add_argument("--backend", nargs="+", choices=dstar_lite.BACKENDS, default=["auto"],
+                   help="D* Lite backend(s) of the coordinator's planner, measured one after the other")
     args = p.parse_args()
+    for backend in args.backend:
+        dstar_lite.set_default_backend(backend)
+        # Compile (or load the cached) numba kernels before timing anything, resets included.
+        warm = dstar_lite.DStarLite(np.ones((2, 2)), (0, 0), (1, 1))
+        warm.update_costs([(0, 1)], [2.0])
+        warm.plan()
+        run_cases(args, warm.backend)
+
+
+def run_cases(args: argparse.Namespace, backend: str) -> None:
     print(f"env.step, {args.steps} steps x {args.repeats} repeats after {args.warmup} warm-up steps, "
-          f"controller={args.controller}{' (unwrapped)' if args.unwrapped else ''}")
+          f"controller={args.controller}{' (unwrapped)' if args.unwrapped else ''}, D* Lite backend {backend}")
     for case in args.case:
         rates, resets, episodes, calm, replans = bench(case, args.steps, args.repeats, args.warmup, args.controller,
                                                        args.noise, args.unwrapped)

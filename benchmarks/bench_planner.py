@@ -8,8 +8,9 @@ Cases (each D* Lite timing is compared, in the same run, with A* from scratch on
 * ``moving obstacle``: a blob crosses the route ahead of the ship; per step the ship advances one cell along its
   path, the blob's old cells are freed and its new cells blocked, and the planner replans.
 
-Usage: ``python benchmarks/bench_planner.py --seed 0 --repeats 5``. Reports medians and p90 of wall-clock time
-(``time.perf_counter``) after one warm-up run, and node expansions.
+Usage: ``python benchmarks/bench_planner.py --seed 0 --repeats 5 [--backend numba python]``. Reports medians and p90
+of wall-clock time (``time.perf_counter``) after one warm-up run, and node expansions, per D* Lite backend (all
+backends in one run, one after the other, each with its own warm-up; the A* times are measured alongside each).
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from sb3_colregs.planning import dstar_lite
 from sb3_colregs.planning.astar import AStar
 from sb3_colregs.planning.dstar_lite import DStarLite
 
@@ -233,12 +235,26 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=5, help="timed repetitions (after one warm-up)")
     parser.add_argument("--steps", type=int, default=30, help="moving-obstacle steps per repetition")
     parser.add_argument("--sweep", action="store_true", help="incremental-vs-fresh sweep for TwoLevelPlanner")
+    parser.add_argument("--backend", nargs="+", choices=dstar_lite.BACKENDS, default=["auto"],
+                        help="D* Lite backend(s), measured one after the other in this run")
     args = parser.parse_args(argv)
-    if args.sweep:
-        sweep(args.seed, args.repeats)
-        return 0
-    res = run(args.seed, args.repeats, args.steps)
-    print(f"400x400 8-connected, seed {args.seed}, {args.repeats} repeats; times in ms (median / p90)")
+    for backend in args.backend:
+        dstar_lite.set_default_backend(backend)
+        warm = DStarLite(np.ones((2, 2)), (0, 0), (1, 1))  # compile or load the numba kernels untimed
+        warm.update_costs([(0, 1)], [2.0])
+        warm.plan()
+        name = warm.backend
+        if args.sweep:
+            print(f"D* Lite backend: {name}")
+            sweep(args.seed, args.repeats)
+            continue
+        report(run(args.seed, args.repeats, args.steps), args, name)
+    return 0
+
+
+def report(res: dict[str, dict[str, list[float]]], args: argparse.Namespace, backend: str) -> None:
+    print(f"400x400 8-connected, seed {args.seed}, {args.repeats} repeats, D* Lite backend {backend}; "
+          "times in ms (median / p90)")
     print(f"{'case':28s} {'D* Lite':>17s} {'A* scratch':>17s} {'ratio':>7s} {'exp D*':>8s} {'exp A*':>8s}")
     for case, r in res.items():
         d, a = [1e3 * v for v in r["dstar"]], [1e3 * v for v in r["astar"]]
@@ -248,7 +264,6 @@ def main(argv: list[str] | None = None) -> int:
     if "construct" in res.get("initial", {}):
         print(f"D* Lite construction (grid padding, lists): {1e3 * statistics.median(res['initial']['construct']):.2f}"
               " ms median")
-    return 0
 
 
 if __name__ == "__main__":

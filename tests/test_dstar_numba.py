@@ -8,6 +8,7 @@ without a current), cost updates, start moves, budgets and resets drawn by Hypot
 from __future__ import annotations
 
 import math
+import pickle
 
 import numpy as np
 import pytest
@@ -227,6 +228,19 @@ def test_shared_graph_mirror_follows_set_costs() -> None:
     planner = DStarLite.from_graph(graph, (0, 0), (4, 4), backend="numba")
     assert planner.backend == "numba" and planner.graph is graph
     assert planner.plan() == DStarLite.from_graph(graph, (0, 0), (4, 4), backend="python").plan()
+
+
+def test_numba_planner_pickles_mid_search() -> None:
+    rng = np.random.default_rng(3)
+    grid, start, goal, kwargs = random_chart(rng, 20, 20, 0.2, False, True)
+    planners = [DStarLite(grid, start, goal, backend=b, **kwargs) for b in ("python", "numba")]
+    for p in planners:
+        p.plan()
+        p.update_costs([(5, 5), (10, 12)], [np.inf, 3.0])
+        p.repair(3)
+    copies = [pickle.loads(pickle.dumps(p)) for p in planners]
+    assert_same_state(*copies)
+    assert copies[0].plan() == copies[1].plan() == planners[1].plan()
 
 
 def test_backend_selection_and_missing_numba(monkeypatch: pytest.MonkeyPatch) -> None:

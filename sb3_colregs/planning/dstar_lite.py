@@ -174,7 +174,7 @@ class DStarLite:
                       if not (di and dj)]
         self._diag = [d for d, (di, dj) in zip(self._dirs, graph.moves) if di and dj]
         self.stats: dict[str, int] = {"expansions": 0, "last_expansions": 0, "tie_rescans": 0, "plans": 0}
-        self._nb: _NumbaState | None = None if kernels is None else _NumbaState(graph, kernels)
+        self._nb: _NumbaState | None = None if kernels is None else _NumbaState(graph)
         self._set_start_index(start_idx)
         self.reset()
 
@@ -629,15 +629,16 @@ class DStarLite:
 class _NumbaState:
     """Search state of the numba backend (arrays) and the glue to the kernels of :mod:`._dstar_numba`.
 
+    The kernels are looked up on each call (a ``sys.modules`` hit), not stored: the state holds arrays only and
+    pickles like the Python backend's.
+
     :param graph: the grid graph (its numpy mirrors ``cost_np`` and ``factor_np`` are read, never written).
-    :param kernels: the kernels module.
     """
 
     #: Initial heap rows (the heap grows by doubling, after compacting stale entries).
     _HEAP_ROWS = 4096
 
-    def __init__(self, graph: GridGraph, kernels: ModuleType) -> None:
-        self._k = kernels
+    def __init__(self, graph: GridGraph) -> None:
         self._graph = graph
         moves = graph.moves
         self._offsets = np.asarray(graph.offsets, dtype=np.int64)
@@ -682,8 +683,10 @@ class _NumbaState:
     def compute(self, start: int, goal: int, start_rc: tuple[int, int], km: float, tick: int, extra_buckets: int,
                 max_expansions: int) -> tuple[bool, int]:
         """Run the compiled ComputeShortestPath; return ``(done, expansions)`` (arguments as the Python method)."""
+        from sb3_colregs.planning import _dstar_numba
+
         graph = self._graph
-        done, expanded, self._heap, self._n, self._next_ver = self._k.compute_shortest_path(
+        done, expanded, self._heap, self._n, self._next_ver = _dstar_numba.compute_shortest_path(
             graph.cost_np, graph.factor_np, self._offsets, self._side1, self._side2, self._opposite, self._orth,
             self._diag, self.g, self.rhs, self._cur, self._stamp, self._heap, self._n, self._next_ver,
             graph.width, start, goal, start_rc[0], start_rc[1], float(km), self._invq, self._hs, self._hx,
@@ -692,8 +695,10 @@ class _NumbaState:
 
     def repair_rhs(self, changed: list[int], goal: int, start_rc: tuple[int, int], km: float, tick: int) -> None:
         """Stamp and repair ``rhs`` of the tails of every edge changed by the cells ``changed`` (flat indices)."""
+        from sb3_colregs.planning import _dstar_numba
+
         graph = self._graph
-        self._heap, self._n, self._next_ver = self._k.repair_rhs(
+        self._heap, self._n, self._next_ver = _dstar_numba.repair_rhs(
             graph.cost_np, graph.factor_np, self._offsets, self._side1, self._side2, self.g, self.rhs, self._cur,
             self._stamp, self._mark, self._heap, self._n, self._next_ver, np.asarray(changed, dtype=np.int64),
             graph.width, goal, start_rc[0], start_rc[1], float(km), self._invq, self._hs, self._hx, tick)
@@ -703,10 +708,12 @@ class _NumbaState:
         if self.rhs[start] == INF:
             self._cache = None
             return self._no_path, self._no_steps
+        from sb3_colregs.planning import _dstar_numba
+
         graph = self._graph
         cache = self._cache
         old_path, old_steps, old_tick = (self._no_path, self._no_steps, 0) if cache is None else cache
-        ok, path, steps = self._k.extract(
+        ok, path, steps = _dstar_numba.extract(
             graph.cost_np, graph.factor_np, self._offsets, self._side1, self._side2, self.g, self.rhs, self._stamp,
             self._mark, start, goal, old_path, old_steps, old_tick, cache is not None)
         if not ok:
