@@ -22,8 +22,9 @@ Representation (the Python backend's lists and tuples, as arrays):
 * Stale entries are compacted away when the heap array is full (before it grows), not after a plan as in the
   Python backend; this changes the memory only, never the order.
 
-First call in a process: ~5-10 s of compilation; ``cache=True`` stores the machine code in ``__pycache__`` so
-later processes load it in well under a second.
+First call after an install or an edit of this file: ~20 s of CPU to compile the three kernels (13 s of it for
+ComputeShortestPath); ``cache=True`` stores the machine code in ``__pycache__``, keyed on this file's hash, and a
+later process loads it in ~1 s, numba's import included.
 """
 
 from __future__ import annotations

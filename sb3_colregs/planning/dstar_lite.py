@@ -32,9 +32,10 @@ included (``tests/test_dstar_numba.py``; the Python backend is the oracle). ``ba
 see :func:`set_default_backend`) uses numba, or, if numba cannot be imported, the Python backend with a
 ``RuntimeWarning``: numba is a declared dependency, but its wheels lag new CPython releases by months, and the
 Python backend computes the very same numbers, only 10-20x slower, so falling back is safe and the warning says
-why the planner is slow. ``backend="numba"`` raises ``ImportError`` instead. The first numba planner of a fresh
-checkout compiles the kernels (~5-10 s); ``cache=True`` keeps the machine code in ``__pycache__``, so later
-processes load it in well under a second.
+why the planner is slow. ``backend="numba"`` raises ``ImportError`` instead. The first numba planner after an
+install or an edit of the kernels compiles them (~20 s of CPU on the development machine); ``cache=True`` keeps the
+machine code in ``__pycache__`` (keyed on the source's hash), so later processes pay ~1 s (numba's import and the
+cache load), once per process.
 """
 
 from __future__ import annotations
