@@ -263,3 +263,37 @@ def test_backend_selection_and_missing_numba(monkeypatch: pytest.MonkeyPatch) ->
     assert planner.plan() == ([(0, 0), (1, 1), (2, 2), (3, 3)], pytest.approx(3.0 * math.sqrt(2.0)))
     with pytest.raises(ImportError, match="needs numba"):
         DStarLite(grid, (0, 0), (3, 3), backend="numba")
+
+
+def test_tiny_key_quantum_rescans_and_failures_identical(monkeypatch: pytest.MonkeyPatch) -> None:
+    """With a quantum of 1e-18 (exact float keys: the trap of the module docstring) key ties become ulp-noise, so
+    the extraction meets inconsistent vertices and the ``extra_buckets=1`` rescan (or its RuntimeError) runs: both
+    backends take the same branches. Keys are then ~1e19-1e20, beyond int64, as Python's ints allow."""
+    monkeypatch.setattr(dstar_lite, "KEY_QUANTUM", 1e-18)
+    rng = np.random.default_rng(2)
+    rescans = 0
+    for _ in range(25):
+        grid, start, goal = random_chart(rng, 14, 18, 0.2, True, False)[:3]
+        grid[np.isinf(grid) & (rng.random(grid.shape) < 0.7)] = 1.0
+        pair = [DStarLite(grid, start, goal, backend=b) for b in ("python", "numba")]
+        path: list = []
+        for _ in range(10):
+            outcomes = []
+            for p in pair:
+                try:
+                    outcomes.append(p.plan())
+                except RuntimeError as err:
+                    outcomes.append(str(err))
+            assert outcomes[0] == outcomes[1]
+            assert_same_state(*pair)
+            if isinstance(outcomes[0], str):
+                break
+            path = outcomes[0][0]
+            cells, new = random_update(rng, grid, {pair[0].start, goal}, path)
+            nxt = path[1] if len(path) > 2 and rng.random() < 0.5 else None
+            for p in pair:
+                if nxt is not None:
+                    p.move_start(nxt)
+                p.update_costs(cells, new)
+        rescans += pair[0].stats["tie_rescans"]
+    assert rescans > 0
