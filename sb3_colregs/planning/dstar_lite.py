@@ -31,11 +31,11 @@ operations in the same order, so both give bit-identical ``g``/``rhs``, paths, c
 included (``tests/test_dstar_numba.py``; the Python backend is the oracle). ``backend="auto"`` (the default,
 see :func:`set_default_backend`) uses numba, or, if numba cannot be imported, the Python backend with a
 ``RuntimeWarning``: numba is a declared dependency, but its wheels lag new CPython releases by months, and the
-Python backend computes the very same numbers, only 10-20x slower, so falling back is safe and the warning says
-why the planner is slow. ``backend="numba"`` raises ``ImportError`` instead. The first numba planner after an
-install or an edit of the kernels compiles them (~20 s of CPU on the development machine); ``cache=True`` keeps the
-machine code in ``__pycache__`` (keyed on the source's hash), so later processes pay ~1 s (numba's import and the
-cache load), once per process.
+Python backend computes the very same numbers, only slower (a search 30-50x), so falling back is safe and the
+warning says why the planner is slow. ``backend="numba"`` raises ``ImportError`` instead. The first numba planner
+after an install or an edit of the kernels compiles them (~20 s of CPU on the development machine);
+``cache=True`` keeps the machine code in ``__pycache__`` (keyed on the source's hash), so later processes pay ~1 s
+(numba's import and the cache load), once per process.
 """
 
 from __future__ import annotations
@@ -99,7 +99,8 @@ def _numba_kernels(required: bool) -> ModuleType | None:
         raise ImportError(f"DStarLite(backend='numba') needs numba, which failed to import ({err}); "
                           "install it (pip install numba) or use backend='python'") from err
     warnings.warn(f"numba failed to import ({err}): DStarLite runs its pure-Python backend (the same results, "
-                  "10-20x slower); install numba (pip install numba) to compile it", RuntimeWarning, stacklevel=4)
+                  "a search 30-50x slower); install numba (pip install numba) to compile it", RuntimeWarning,
+                  stacklevel=4)
     return None
 
 
