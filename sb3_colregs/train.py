@@ -37,6 +37,7 @@ from typing import Any
 
 from sb3_colregs.training import (
     ALGOS,
+    DEMO_CONTROLLERS,
     ENCODERS,
     RESUME_FREE_FIELDS,
     VEC_ENVS,
@@ -87,7 +88,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="write a resume bundle (replay buffer, priorities, curriculum, random states) next to every "
                         "checkpoint, interrupted.zip and the final zip, for --resume")
     p.add_argument("--demo-episodes", type=int, default=0,
-                   help="seed the replay buffer with N noisy route-following episodes (tesac only; off by default)")
+                   help="seed the replay buffer with N noisy demonstration episodes (tesac only; off by default; "
+                        "spread over the --n-envs envs)")
+    p.add_argument("--demo-controller", choices=DEMO_CONTROLLERS, default="route",
+                   help="demonstrator of --demo-episodes: route (D* Lite route follower, default) or a classical "
+                        "controller, e.g. colregs (the rule-based COLREGs expert)")
     p.add_argument("--bc-alpha", type=float, default=None,
                    help="TD3+BC-style actor regulariser towards the demonstrations with this α (e.g. 2.5; needs "
                         "--demo-episodes)")
@@ -128,7 +133,8 @@ def parse_args(argv: Sequence[str] | None = None) -> TrainConfig:
         n_timesteps=args.n_timesteps, n_envs=args.n_envs, vec_env=args.vec_env, log_folder=Path(args.log_folder),
         hyperparams=args.hyperparams, eval_freq=args.eval_freq, eval_episodes=args.eval_episodes,
         save_freq=args.save_freq, curriculum=args.curriculum, curriculum_start=args.curriculum_start,
-        load=args.load, demo_episodes=args.demo_episodes, bc_alpha=args.bc_alpha,
+        load=args.load, demo_episodes=args.demo_episodes, demo_controller=args.demo_controller,
+        bc_alpha=args.bc_alpha,
         critic_warmup=args.critic_warmup, bc_steps=args.bc_steps, prioritized_replay=not args.no_per,
         learning_starts=args.learning_starts, buffer_size=args.buffer_size, device=args.device,
         threads=args.threads, env_kwargs=env_kwargs, progress=args.progress, verbose=args.verbose,

@@ -16,7 +16,15 @@ The command-line modules (``sb3_colregs.train``, ``.tune``, ``.zoo``, ...) sit a
 imports them.
 """
 
-from sb3_colregs.training.config import ALGOS, ENCODERS, RESUME_FREE_FIELDS, VEC_ENVS, TrainConfig, TrainConfigError
+from sb3_colregs.training.config import (
+    ALGOS,
+    DEMO_CONTROLLERS,
+    ENCODERS,
+    RESUME_FREE_FIELDS,
+    VEC_ENVS,
+    TrainConfig,
+    TrainConfigError,
+)
 from sb3_colregs.training.errors import SetupError
 from sb3_colregs.training.hyperparams import (
     ResolvedModel,
@@ -43,6 +51,7 @@ from sb3_colregs.training.zoo_hyperparams import PRESET_ENV_VAR, tesac_hyperpara
 __all__ = [
     "ALGOS",
     "DEFAULT_GRID",
+    "DEMO_CONTROLLERS",
     "ENCODERS",
     "EVAL_SEED_OFFSET",
     "OBJECTIVE_FORMULA",

@@ -23,11 +23,16 @@ import gymnasium as gym
 import sb3_colregs  # registers the Colregs* envs the registry check looks for
 from sb3_colregs.training.hyperparams import default_hyperparams_path, load_hyperparams
 
-__all__ = ["ALGOS", "CURRICULUM_ENVS", "ENCODERS", "RESUME_FREE_FIELDS", "VEC_ENVS", "TrainConfig", "TrainConfigError"]
+__all__ = ["ALGOS", "CURRICULUM_ENVS", "DEMO_CONTROLLERS", "ENCODERS", "RESUME_FREE_FIELDS", "VEC_ENVS", "TrainConfig",
+           "TrainConfigError"]
 
 ALGOS = ("tesac", "sac")
 ENCODERS = ("transformer", "lstm", "gru", "mlp", "nognn")
 VEC_ENVS = ("auto", "dummy", "subproc")
+#: Demonstrators of ``demo_episodes``: the D* Lite route follower and the classical controllers of
+#: ``sb3_colregs.control.load_controller`` (spelled out here so that validating a config does not import the
+#: controllers; ``tests/test_demonstrations_parallel.py`` checks the list against the factory's).
+DEMO_CONTROLLERS = ("route", "colregs", "orca", "dwa")
 #: The curriculum switches the scenario of a ColregsNav env, so it needs an env id that accepts every scenario.
 CURRICULUM_ENVS = ("ColregsStatic-v0", "ColregsNav-v0")
 
@@ -103,7 +108,12 @@ class TrainConfig:
     :param curriculum_start: curriculum phase to start in (1 = static, 2 = dynamic), e.g. after ``load``.
     :param load: start from this checkpoint (a ``.zip`` of the same algorithm): its weights and hyperparameters, a
         new step counter and an empty replay buffer.
-    :param demo_episodes: seed the replay buffer with this many noisy route-following episodes (TE-SAC only).
+    :param demo_episodes: seed the replay buffer with this many noisy demonstration episodes (TE-SAC only; with
+        several envs they are spread over the envs' buffer columns, :mod:`sb3_colregs.tesac.demonstrations`).
+    :param demo_controller: the demonstrator, one of :data:`DEMO_CONTROLLERS`: ``"route"`` (default, the D* Lite
+        route follower) or a classical controller, e.g. ``"colregs"`` (the rule-based COLREGs expert, which also
+        gives way and stands on; about 2.5x the route follower's cost per step). Needs ``demo_episodes`` unless
+        ``"route"``.
     :param bc_alpha: TD3+BC-style actor regulariser towards the demonstrations (needs ``demo_episodes``).
     :param critic_warmup: critic-only SAC steps on the demonstrations after ``bc_steps`` (needs ``demo_episodes``).
     :param bc_steps: behaviour-clone the demonstrations into the actor for this many steps before SAC (needs
@@ -144,6 +154,7 @@ class TrainConfig:
     curriculum_start: int = 1
     load: Path | None = None
     demo_episodes: int = 0
+    demo_controller: str = "route"
     bc_alpha: float | None = None
     critic_warmup: int = 0
     bc_steps: int = 0
@@ -178,7 +189,7 @@ class TrainConfig:
         return self.hyperparams if self.hyperparams is not None else default_hyperparams_path(self.algo)
 
     def _check_types(self) -> None:
-        for name, choices in (("algo", ALGOS), ("vec_env", VEC_ENVS)):
+        for name, choices in (("algo", ALGOS), ("vec_env", VEC_ENVS), ("demo_controller", DEMO_CONTROLLERS)):
             if getattr(self, name) not in choices:
                 raise TrainConfigError(name, f"{{{name}}} must be one of {{choices}}, got {{value!r}}",
                                        choices=choices, value=getattr(self, name))
@@ -233,9 +244,9 @@ class TrainConfig:
                                    "only")
         if self.demo_episodes < 0:
             raise TrainConfigError("demo_episodes", "{demo_episodes} must be >= 0")
-        if self.demo_episodes and (self.n_envs or 1) != 1:
-            # Demonstrations are rolled out in one env and stored as that env's transitions.
-            raise TrainConfigError("demo_episodes", "{demo_episodes} needs {n_envs} 1")
+        if self.demo_controller != "route" and not self.demo_episodes:
+            raise TrainConfigError("demo_controller", "{demo_controller} {value!r} needs {demo_episodes}",
+                                   value=self.demo_controller)
         if self.bc_steps < 0 or (self.bc_steps and not self.demo_episodes):
             raise TrainConfigError("bc_steps", "{bc_steps} must be >= 0 and needs {demo_episodes}")
         if self.bc_alpha is not None and (self.bc_alpha <= 0 or not self.demo_episodes):

@@ -29,7 +29,6 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 import yaml
 
@@ -46,7 +45,13 @@ from sb3_colregs.training.resume import (
     restore_run_state,
 )
 from sb3_colregs.training.run_folder import next_run_dir, versions
-from sb3_colregs.training.vec_env import CURRICULUM_SEED_OFFSET, DEMO_SEED_OFFSET, EVAL_SEED_OFFSET, build_vec_env
+from sb3_colregs.training.vec_env import (
+    CURRICULUM_SEED_OFFSET,
+    DEMO_SEED_OFFSET,
+    EVAL_SEED_OFFSET,
+    build_demo_vec_env,
+    build_vec_env,
+)
 
 __all__ = ["TrainResult", "resolve_model", "train"]
 
@@ -259,11 +264,14 @@ def _seed_with_demonstrations(model: Any, config: TrainConfig, env_kwargs: dict[
         return None
     from sb3_colregs.tesac.demonstrations import pretrain_actor, pretrain_critic, seed_replay_buffer
 
-    demo_env = gym.make(config.env_id, **env_kwargs).unwrapped
+    # One demonstration env per buffer column, in subprocesses when the training envs are (module docstring of
+    # sb3_colregs.tesac.demonstrations: the demonstrator needs the env object, so it runs where the env lives).
+    demo_env = build_demo_vec_env(config.env_id, model.n_envs, env_kwargs, config.demo_controller, config.vec_env)
     try:
         stats = seed_replay_buffer(model, demo_env, config.demo_episodes, seed=config.seed + DEMO_SEED_OFFSET)
     finally:
         demo_env.close()
+    stats["controller"] = config.demo_controller
     if config.bc_steps:
         losses = pretrain_actor(model, config.bc_steps, batch_size=model.batch_size)
         stats.update(bc_steps=config.bc_steps, bc_loss_first=losses[0], bc_loss_last=float(np.mean(losses[-50:])))
@@ -301,6 +309,7 @@ def _run_record(
         "resumed_from": resumed,
         "save_replay_buffer": config.save_replay_buffer,
         "demo_episodes": config.demo_episodes,
+        "demo_controller": config.demo_controller,
         "bc_steps": config.bc_steps,
         "critic_warmup": config.critic_warmup,
         "bc_alpha": config.bc_alpha,

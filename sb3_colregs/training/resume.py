@@ -219,8 +219,11 @@ def config_differences(config: TrainConfig, recorded: dict[str, Any]) -> list[tu
     :return: ``(field, value in config, recorded value)`` for each difference, in field order.
     """
     given = config.to_dict()
-    return [(name, given[name], recorded.get(name)) for name in given
-            if name not in RESUME_FREE_FIELDS and _json_normal(given[name]) != _json_normal(recorded.get(name))]
+    # A field the bundle does not record is newer than the run, which therefore ran with its default.
+    defaults = TrainConfig.__dataclass_fields__
+    old = {name: recorded.get(name, defaults[name].default) for name in given}
+    return [(name, given[name], old[name]) for name in given
+            if name not in RESUME_FREE_FIELDS and _json_normal(given[name]) != _json_normal(old[name])]
 
 
 def resume_config(path: str | Path, **overrides: Any) -> TrainConfig:

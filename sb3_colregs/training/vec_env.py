@@ -11,6 +11,10 @@ state by replaying that record (:meth:`EpisodeLog.restore_resume_state`) instead
 longer follow the state buffer), and its planner grids would make every snapshot tens of MB. In a SubprocVecEnv
 the workers of a resumable env ignore SIGINT and SIGTERM, so that Ctrl-C in a terminal (sent to the whole
 process group) reaches only the main process, which stops at a consistent point and then closes the workers.
+
+Demonstrations (:func:`build_demo_vec_env`) run in envs of their own, one per replay-buffer column, each wrapped
+in a :class:`~sb3_colregs.tesac.demonstrations.DemonstrationCollector` that builds its demonstrator in the process
+that holds the env (a ``SubprocVecEnv`` worker runs its column in parallel with the others).
 """
 
 from __future__ import annotations
@@ -29,7 +33,10 @@ __all__ = [
     "DEMO_SEED_OFFSET",
     "EVAL_SEED_OFFSET",
     "EpisodeLog",
+    "build_demo_vec_env",
     "build_vec_env",
+    "make_demo_env",
+    "make_demonstrator",
     "make_env",
 ]
 
@@ -199,3 +206,64 @@ def build_vec_env(
     venv = SubprocVecEnv(fns) if use_subproc else DummyVecEnv(fns)
     venv.seed(seed)
     return venv
+
+
+def make_demonstrator(kind: str) -> Any:
+    """The demonstrator of ``--demo-controller KIND``, built where it is called (in the env's process).
+
+    :param kind: ``"route"`` (:class:`~sb3_colregs.tesac.demonstrations.RouteFollower`, the D* Lite route
+        follower) or a classical controller of :func:`~sb3_colregs.control.factory.load_controller` (``"colregs"``:
+        the rule-based COLREGs expert; ``"orca"``, ``"dwa"``).
+    :return: an object with ``reset(env)`` and ``act(env, obs)``.
+    :raises ValueError: an unknown kind or one that needs a model file.
+    """
+    if kind == "route":
+        from sb3_colregs.tesac.demonstrations import RouteFollower
+
+        return RouteFollower()
+    from sb3_colregs.control.factory import CLASSICAL_KINDS, load_controller
+
+    if kind not in CLASSICAL_KINDS:
+        raise ValueError(f"demonstrator {kind!r}: choose 'route' or one of {list(CLASSICAL_KINDS)}")
+    return load_controller(kind)
+
+
+def make_demo_env(env_id: str, column: int, env_kwargs: dict[str, Any], demo_controller: str,
+                  in_worker: bool = False) -> gym.Env:
+    """One demonstration env: the bare ColregsNav env (no monitor: demonstrations are not training episodes; no
+    time-limit wrapper: the env ends its episodes itself) in a ``DemonstrationCollector``.
+
+    :param env_id: registered env id.
+    :param column: its replay-buffer column (index in the VecEnv).
+    :param env_kwargs: kwargs for ``gymnasium.make``.
+    :param demo_controller: the demonstrator kind (:func:`make_demonstrator`).
+    :param in_worker: this call runs in a SubprocVecEnv worker: it leaves Ctrl-C and SIGTERM to the main process,
+        as the training envs' workers do.
+    :return: the collector env.
+    """
+    from sb3_colregs.tesac.demonstrations import DemonstrationCollector
+
+    if in_worker:
+        _ignore_signals()
+    env = gym.make(env_id, **env_kwargs).unwrapped
+    return DemonstrationCollector(env, functools.partial(make_demonstrator, demo_controller), column)
+
+
+def build_demo_vec_env(env_id: str, n_envs: int, env_kwargs: dict[str, Any], demo_controller: str,
+                       vec_env: str = "auto") -> Any:
+    """The demonstration envs of a run: ``n_envs`` :func:`make_demo_env` envs, subprocesses as the training envs'.
+
+    :param env_id: registered env id.
+    :param n_envs: number of envs (the replay buffer's columns).
+    :param env_kwargs: kwargs for ``gymnasium.make``.
+    :param demo_controller: the demonstrator kind.
+    :param vec_env: ``"dummy"``, ``"subproc"`` or ``"auto"`` (SubprocVecEnv for more than one env).
+    :return: the ``DummyVecEnv`` or ``SubprocVecEnv`` (not reset: each rollout resets with its own seeds).
+    """
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    make_demonstrator(demo_controller)  # an unknown kind fails here, not in a worker
+    use_subproc = vec_env == "subproc" or (vec_env == "auto" and n_envs > 1)
+    fns = [functools.partial(make_demo_env, env_id, i, env_kwargs, demo_controller, use_subproc)
+           for i in range(n_envs)]
+    return SubprocVecEnv(fns) if use_subproc else DummyVecEnv(fns)
