@@ -164,7 +164,9 @@ def _resumed_values(p: argparse.ArgumentParser, argv: Sequence[str] | None, valu
     for action in given_parser._actions:  # set_defaults(SUPPRESS) would not do: argparse converts string defaults
         action.default = argparse.SUPPRESS
     given = {_FIELD_OF_DEST.get(dest, dest) for dest in vars(given_parser.parse_args(argv))}
-    recorded = point.config
+    # A field the bundle does not record is newer than the run, which therefore ran with its default.
+    recorded = {**{f.name: f.default for f in fields(TrainConfig) if f.name not in point.config
+                   and isinstance(f.default, (str, int, float, bool, type(None)))}, **point.config}
     for name in sorted(given - set(RESUME_FREE_FIELDS)):
         if json.loads(json.dumps(values[name], default=str)) != json.loads(json.dumps(recorded.get(name))):
             if name == "prioritized_replay":  # only --no-per can be given, so the run used PER

@@ -173,7 +173,9 @@ def test_two_subprocess_envs_with_expert_demonstrations_per_and_the_curriculum(t
     seen: dict[str, Any] = {}
     original = recipe._callbacks
     monkeypatch.setattr(recipe, "_callbacks", lambda *a, **k: [*original(*a, **k), _Probe(seen)])
-    config = TrainConfig("tesac", env_kwargs={"scenario_kwargs": TINY}, n_envs=2, vec_env="subproc", seed=1,
+    # A short time limit (about 2 x 100 s + 10 s) keeps the untrained policy's evaluation episodes short.
+    env_kwargs = {"scenario_kwargs": TINY, "time_limit_margin": 10.0}
+    config = TrainConfig("tesac", env_kwargs=env_kwargs, n_envs=2, vec_env="subproc", seed=1,
                          n_timesteps=60, learning_starts=0, buffer_size=2000, eval_freq=40, eval_episodes=1,
                          save_freq=0, curriculum=True, demo_episodes=2, demo_controller="colregs", bc_steps=5,
                          critic_warmup=5, bc_alpha=2.5, log_folder=tmp_path, verbose=0, save_replay_buffer=True)
@@ -189,3 +191,16 @@ def test_two_subprocess_envs_with_expert_demonstrations_per_and_the_curriculum(t
     assert seen["vec_env"] == "SubprocVecEnv" and seen["generators"] == ["dynamic", "dynamic"]
     # The resume bundle records the demonstrator with the rest of the configuration.
     assert find_resume_point(result.model_path).config["demo_controller"] == "colregs"
+
+
+def test_a_bundle_from_before_demo_controller_continues_with_the_route_follower() -> None:
+    from dataclasses import replace
+
+    from sb3_colregs.training.resume import config_differences
+
+    config = TrainConfig("tesac", demo_episodes=1)
+    recorded = config.to_dict()
+    del recorded["demo_controller"]  # as written before the field existed
+    assert config_differences(config, recorded) == []
+    assert [d[0] for d in config_differences(replace(config, demo_controller="colregs"), recorded)] == [
+        "demo_controller"]

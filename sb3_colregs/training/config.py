@@ -112,7 +112,8 @@ class TrainConfig:
         several envs they are spread over the envs' buffer columns, :mod:`sb3_colregs.tesac.demonstrations`).
     :param demo_controller: the demonstrator, one of :data:`DEMO_CONTROLLERS`: ``"route"`` (default, the D* Lite
         route follower) or a classical controller, e.g. ``"colregs"`` (the rule-based COLREGs expert, which also
-        gives way and stands on; about 2.5x the route follower's cost per step). Needs ``demo_episodes`` unless
+        gives way and stands on; an env step with it took 2.2 ms against the route follower's 0.8 ms on a
+        short static route). Needs ``demo_episodes`` unless
         ``"route"``.
     :param bc_alpha: TD3+BC-style actor regulariser towards the demonstrations (needs ``demo_episodes``).
     :param critic_warmup: critic-only SAC steps on the demonstrations after ``bc_steps`` (needs ``demo_episodes``).
