@@ -104,7 +104,8 @@ def test_head_on_role_aware_is_compliant_role_agnostic_is_not_readily_apparent(k
     assert e.max_starboard < math.radians(30.0)
 
 
-@pytest.mark.parametrize("kind", ["orca"])  # DWA follows the manoeuvre the same way (head-on test above); it is 20x dearer
+# ORCA only: DWA follows the manoeuvre the same way (the head-on test above) at 20x the cost.
+@pytest.mark.parametrize("kind", ["orca"])
 def test_crossing_give_way_role_aware_passes_astern(kind):
     world = _drive(kind, "role_aware", _target(270.0, 4.5, 500.0))  # from starboard, heading west
     (e,) = score_episode(world.trajectory()).encounters
