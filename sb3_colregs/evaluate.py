@@ -79,6 +79,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--samples", type=int, default=3, help="sample episodes per controller in trajectories.png")
     p.add_argument("--max-steps", type=int, default=100_000, help="per-episode step guard")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--threads", type=int, default=1,
+                   help="torch intra-op threads for learned controllers (default 1: a policy's actions depend on "
+                        "the thread count in the last float bits, so 1 makes runs reproducible across machines)")
     p.add_argument("--episode-plots", type=int, default=EPISODE_PLOTS, metavar="N",
                    help=f"pictures per controller and seed in --out/{EPISODE_FOLDER}/: tracks, CPA, role, verdict and "
                         f"failed rules of each encounter (default {EPISODE_PLOTS}: the first N episodes; 0: none)")
@@ -157,7 +160,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(f"--episode-plots must be >= 0, got {args.episode_plots}")
     if args.episode_plots_failed and args.episode_plots == 0:
         parser.error("--episode-plots-failed needs --episode-plots N >= 1 (N pictures per controller and seed)")
+    if args.threads < 1:
+        parser.error(f"--threads must be >= 1, got {args.threads}")
     models = _pair_models(parser, kinds, list(args.model))
+    if any(k in LEARNED_KINDS for k in kinds):
+        import torch
+
+        torch.set_num_threads(args.threads)
     if args.env not in gym.registry:
         parser.error(f"unknown env {args.env!r}; registered ColregsNav envs: "
                      f"{sorted(e for e in gym.registry if e.startswith('Colregs'))}")

@@ -249,3 +249,23 @@ def test_end_to_end_imazu_case_table(tmp_path, capsys):
     assert doc["episodes"][0]["case"] == 2 and doc["episodes"][0]["scenario"] == "imazu-2"
     assert doc["episodes"][0]["reset_seed"] == episode_seed(0, 0, case=2)
     assert "Imazu cases" in capsys.readouterr().out
+
+
+def test_learned_controllers_run_with_the_threads_asked_for(tmp_path, monkeypatch):
+    """A policy's actions depend on torch's intra-op thread count (tests/golden), so evaluate pins it (default 1)."""
+    import torch
+
+    from sb3_colregs.pretrained import checkpoint_path
+
+    monkeypatch.setattr(evaluate, "load_controller", lambda kind, model, env: ORCAController())
+    before = torch.get_num_threads()
+    try:
+        torch.set_num_threads(2)
+        code = evaluate.main(["--controller", "tesac", "--model", str(checkpoint_path("tesac_static_cpu")),
+                              "--episodes", "1", "--seeds", "0", "--opt", "scenario_kwargs={route_length: 600.0}",
+                              "--no-plots", "--no-progress", "--out", str(tmp_path / "out")])
+        assert code == 0 and torch.get_num_threads() == 1
+    finally:
+        torch.set_num_threads(before)
+    with pytest.raises(SystemExit):
+        evaluate.main(["--controller", "orca", "--threads", "0", "--out", str(tmp_path / "bad")])
