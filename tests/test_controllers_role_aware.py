@@ -89,19 +89,21 @@ def test_dwa_aims_along_the_manoeuvre_course_and_turns_to_it():
 
 
 # ----------------------------------------------------------------------------- both stacks in closed loop
-@pytest.mark.parametrize("kind", ["orca", "dwa"])
-def test_head_on_role_aware_is_compliant_role_agnostic_is_not_readily_apparent(kind):
+@pytest.mark.parametrize(("kind", "stacks"), [("orca", ("role_aware", "role_agnostic")), ("dwa", ("role_aware",))])
+def test_head_on_role_aware_is_compliant_role_agnostic_is_not_readily_apparent(kind, stacks):
     """Head-on at DCPA 0, meeting after 420 s. On the role-aware stack the controller follows the stack's
     starboard alteration of >= 30 deg (Rules 8(b), 14(a)) and passes port to port; on the route alone its own
-    avoidance turns less than the 30 deg of a readily apparent alteration, which the scorer fails under Rule 8."""
+    avoidance turns less than the 30 deg of a readily apparent alteration, which the scorer fails under Rule 8
+    (DWA on the route alone: the crossing and Imazu tables of the README; 20x dearer than ORCA to run here)."""
     aware = score_episode(_drive(kind, "role_aware", _target(180.0, 5.0, 420.0)).trajectory())
     (e,) = aware.encounters
     assert e.role == Encounter.HEAD_ON and e.compliant, e.failed_rules
     assert e.max_starboard >= math.radians(30.0) and e.beta_at_cpa < 0.0  # target on our port side: port to port
-    agnostic = score_episode(_drive(kind, "role_agnostic", _target(180.0, 5.0, 420.0)).trajectory())
-    (e,) = agnostic.encounters
-    assert e.role == Encounter.HEAD_ON and not e.compliant
-    assert e.max_starboard < math.radians(30.0)
+    if "role_agnostic" in stacks:
+        agnostic = score_episode(_drive(kind, "role_agnostic", _target(180.0, 5.0, 420.0)).trajectory())
+        (e,) = agnostic.encounters
+        assert e.role == Encounter.HEAD_ON and not e.compliant
+        assert e.max_starboard < math.radians(30.0)
 
 
 # ORCA only: DWA follows the manoeuvre the same way (the head-on test above) at 20x the cost.
