@@ -100,3 +100,14 @@ def one_torch_thread():
     torch.set_num_threads(1)
     yield
     torch.set_num_threads(threads)
+
+
+@pytest.fixture(params=["python", "numba"])
+def dstar_backend(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> str:
+    """Run a test on both D* Lite backends (numba: bit-identical to Python, ``tests/test_dstar_numba.py``)."""
+    from sb3_colregs.planning import dstar_lite
+
+    if request.param == "numba":
+        pytest.importorskip("numba")
+    monkeypatch.setattr(dstar_lite, "_default_backend", request.param)
+    return request.param

@@ -11,19 +11,12 @@ from conftest import MOVES8, grid_dijkstra
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from sb3_colregs.planning import dstar_lite
 from sb3_colregs.planning.astar import AStar
 from sb3_colregs.planning.dstar_lite import DStarLite
 from sb3_colregs.planning.grid_graph import GridGraph
 
-
-@pytest.fixture(autouse=True, params=["python", "numba"])
-def backend(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> str:
-    """Run every test on both D* Lite backends (numba: bit-identical to Python, ``tests/test_dstar_numba.py``)."""
-    if request.param == "numba":
-        pytest.importorskip("numba")
-    monkeypatch.setattr(dstar_lite, "_default_backend", request.param)
-    return request.param
+#: Every test on both D* Lite backends (the ``dstar_backend`` fixture of ``tests/conftest.py``).
+pytestmark = pytest.mark.usefixtures("dstar_backend")
 
 
 def ground_speed(c: np.ndarray, u: np.ndarray, speed: float) -> float:
