@@ -64,6 +64,7 @@ def test_rules_reward_pays_each_encounter_once_with_the_scorers_verdict(coordina
     assert encounter_verdict(e, cfg.c_verdict, cfg.c_rule_score) == pytest.approx(expected)
     assert math.fsum(t["compliance"] for t in terms) == pytest.approx(expected, abs=1e-9)
     assert [(target, compliant) for target, _, compliant, _ in info["verdicts"]] == [(e.target, e.compliant)]
+    assert info["episode_metrics"]["compliance"] == result.to_dict()  # the ledger's final score, reused
     # Paid while sailing on (10 s after the release), not only at the end; the shaping steps are small and net 0.
     values = [t["compliance"] for t in terms]
     paid_at = [k for k, v in enumerate(values) if abs(v) >= 1.0]

@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from sb3_colregs.colregs import ColregsConfig, cpa, score_episode
+from sb3_colregs.colregs import ColregsConfig, EpisodeCompliance, cpa, score_episode
 from sb3_colregs.colregs.trajectory import Trajectory
 from sb3_colregs.units import wrap_to_pi
 
@@ -205,6 +205,7 @@ def episode_metrics(
     scenario: str = "",
     episode_return: float = 0.0,
     n_replans: int = 0,
+    compliance: EpisodeCompliance | None = None,
 ) -> EpisodeMetrics:
     """All episode metrics of a trajectory.
 
@@ -219,6 +220,7 @@ def episode_metrics(
     :param scenario: scenario name.
     :param episode_return: undiscounted return.
     :param n_replans: route replans after the initial plan.
+    :param compliance: ``score_episode(traj, colregs_config)`` when the caller has it already (None: scored here).
     """
     length, curvature = path_length_and_curvature(traj.position[:, 0])
     if traj.n_vessels > 1:
@@ -234,7 +236,8 @@ def episode_metrics(
         per_target, min_dcpa_list = realised.tolist(), min_dcpa.tolist()
     else:
         min_range, per_target, min_dcpa_list = None, [], []  # no target: JSON has no inf
-    compliance = score_episode(traj, colregs_config)
+    if compliance is None:
+        compliance = score_episode(traj, colregs_config)
     return EpisodeMetrics(
         success=bool(success),
         collision=bool(collision),

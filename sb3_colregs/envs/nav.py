@@ -389,6 +389,7 @@ class ColregsNavEnv(gym.Env):
             out_of_area=bool(world.out_of_area and not (success or world.collision or world.grounded)),
             scenario=self.scenario_spec.name, episode_return=self._episode_return,
             n_replans=self.navigation.n_replans,
+            compliance=self._ledger.final if self.config.reward.compliance == "rules" else None,
         )
 
     def _frame(self) -> dict[str, np.ndarray]:

@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from sb3_colregs.colregs import ColregsConfig, Encounter, EncounterResult, score_episode
+from sb3_colregs.colregs import ColregsConfig, Encounter, EncounterResult, EpisodeCompliance, score_episode
 
 __all__ = ["VerdictLedger", "encounter_verdict", "shaping"]
 
@@ -86,6 +86,8 @@ class VerdictLedger:
         self._paid: set[tuple[int, float]] = set()
         #: Every encounter paid so far this episode: (target, t_start, compliant, reward).
         self.paid: list[tuple[int, float, bool, float]] = []
+        #: The score of the whole episode, set by the last :meth:`update` (``done``): the episode metrics reuse it.
+        self.final: EpisodeCompliance | None = None
 
     def update(self, world: Any, done: bool) -> float:
         """The verdict reward of this step.
@@ -105,6 +107,8 @@ class VerdictLedger:
             return 0.0
         self._due = [t for t in self._due if t > now] if not done else []
         result = score_episode(world.trajectory(), self.colregs)
+        if done:
+            self.final = result
         total = 0.0
         for e in result.encounters:
             key = (int(e.target), round(float(e.t_start), 6))
