@@ -49,3 +49,15 @@ def check_positive(name: str, value: float) -> float:
     if isinstance(value, bool) or not isinstance(value, Real) or not math.isfinite(value) or value <= 0:
         raise ValueError(f"{name}: must be a finite number > 0, got {value!r}")
     return float(value)
+
+
+def check_nonnegative(name: str, value: float) -> float:
+    """``value`` as a float, or a ``ValueError`` naming ``name`` unless it is a finite real number >= 0.
+
+    :param name: the option's name, for the message.
+    :param value: the value to check (bools are rejected, as in :func:`check_positive`).
+    :return: ``float(value)``.
+    """
+    if isinstance(value, bool) or not isinstance(value, Real) or not math.isfinite(value) or value < 0:
+        raise ValueError(f"{name}: must be a finite number >= 0, got {value!r}")
+    return float(value)

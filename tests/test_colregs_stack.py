@@ -235,3 +235,10 @@ def test_two_role_aware_ships_head_on_both_turn_to_starboard():
     assert kinds[0] >= {"give_way"} and kinds[1] >= {"give_way"}
     assert min(alterations) >= math.radians(30.0)
     assert not world.ship_collided.any() and world.min_range[0] >= 2 * CC.r_min
+
+
+def test_role_aware_config_names_a_negative_or_non_finite_margin():
+    for bad in (-1.0, math.inf, True):
+        with pytest.raises(ValueError, match=r"RoleAwareConfig\.side_margin"):
+            RoleAwareConfig(side_margin=bad)
+    assert RoleAwareConfig(side_margin=0.0).side_margin == 0.0  # zero is allowed (>= 0)

@@ -43,7 +43,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sb3_colregs.units import check_positive, wrap_to_pi
+from sb3_colregs.units import check_nonnegative, check_positive, wrap_to_pi
 
 __all__ = ["MPCDecision", "SBMPCConfig", "ScenarioMPC"]
 
@@ -108,9 +108,7 @@ class SBMPCConfig:
             check_positive(f"SBMPCConfig.{name}", getattr(self, name))
         for name in ("hard_margin", "k_hard", "k_course", "k_course_port", "k_speed", "k_change", "k_port", "k_keep",
                      "k_ahead", "land_margin", "k_land", "keep_emergency_time"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-                raise ValueError(f"SBMPCConfig.{name} must be a finite number >= 0, got {v!r}")
+            check_nonnegative(f"SBMPCConfig.{name}", getattr(self, name))
         if self.step > self.horizon:
             raise ValueError("SBMPCConfig.step must be <= horizon")
 

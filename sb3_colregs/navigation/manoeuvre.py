@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sb3_colregs.colregs import Encounter
-from sb3_colregs.units import check_positive, wrap_to_pi
+from sb3_colregs.units import check_nonnegative, check_positive, wrap_to_pi
 
 __all__ = ["AVOIDING_KINDS", "MANOEUVRE_KINDS", "Manoeuvre", "RoleAwareConfig", "choose_course", "cpa_of_courses"]
 
@@ -146,9 +146,7 @@ class RoleAwareConfig:
                      "los_lookahead", "rejoin_wait", "recent_window"):
             check_positive(f"RoleAwareConfig.{name}", getattr(self, name))
         for name in ("side_margin", "land_margin", "rejoin_cte"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-                raise ValueError(f"RoleAwareConfig.{name} must be a finite number >= 0, got {v!r}")
+            check_nonnegative(f"RoleAwareConfig.{name}", getattr(self, name))
         for name in ("pass_distance", "clear_range", "act_dcpa"):
             if getattr(self, name) is not None:
                 check_positive(f"RoleAwareConfig.{name}", getattr(self, name))
