@@ -77,7 +77,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--save-freq", type=int, default=50_000, help="checkpoint every N env steps (0 = never)")
     p.add_argument("--curriculum", action="store_true", help="paper Table 4 curriculum (starts at 'static')")
     p.add_argument("--curriculum-start", type=int, default=1,
-                   help="curriculum phase to start in (1 = static, 2 = dynamic), e.g. after --load")
+                   help="curriculum phase to start in (1 = static, 2 = dynamic, 3 = encounters), e.g. after --load")
     p.add_argument("--load", default=None,
                    help="start a new run from this checkpoint's weights (.zip of the same --algo; step 0, empty "
                         "replay buffer)")

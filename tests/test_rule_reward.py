@@ -100,3 +100,15 @@ def test_reward_config_rejects_unknown_modes_and_bad_gamma():
     with pytest.raises(ValueError, match="c_energy"):
         RewardConfig(c_energy=-1.0)
     assert RewardConfig().compliance == "paper" and RewardConfig().c_energy == 0.0  # the paper's reward by default
+
+
+def test_the_env_takes_the_reward_section_as_a_mapping_as_train_env_kwargs_give_it():
+    # `python -m sb3_colregs.train --env-kwargs '{"reward": {"compliance": "rules"}}'` passes plain JSON.
+    from sb3_colregs.envs import ColregsNavEnv
+
+    env = ColregsNavEnv(scenario="static", reward={"compliance": "rules", "c_energy": 0.2})
+    assert env.config.reward == RewardConfig(compliance="rules", c_energy=0.2)
+    with pytest.raises(ValueError, match=r"unknown reward option\(s\) \['c_bogus'\]"):
+        ColregsNavEnv(scenario="static", reward={"c_bogus": 1.0})
+    with pytest.raises(ValueError, match="compliance"):
+        ColregsNavEnv(scenario="static", reward={"compliance": "vibes"})

@@ -106,3 +106,45 @@ def test_curriculum_phase_validation():
         CurriculumPhase("x", "static", "success_rate", "=>", 0.5)
     assert CurriculumPhase("x", "static", "success_rate", ">", 0.98).met({"success_rate": 0.99})
     assert not CurriculumPhase("x", "static", "success_rate", ">", 0.98).met({"success_rate": 0.98})
+
+
+def test_a_phase_with_further_criteria_needs_all_of_them():
+    phase = CurriculumPhase("enc", "random", "success_rate", ">", 0.98, also=(("compliance_rate", ">=", 0.95),))
+    assert phase.criteria == (("success_rate", ">", 0.98), ("compliance_rate", ">=", 0.95))
+    assert phase.met({"success_rate": 1.0, "compliance_rate": 0.95})
+    assert not phase.met({"success_rate": 1.0, "compliance_rate": 0.94})
+    assert not phase.met({"success_rate": 0.98, "compliance_rate": 1.0})
+    # No scored encounter gives a NaN compliance rate: the stage cannot be passed without encounters.
+    assert not phase.met({"success_rate": 1.0, "compliance_rate": float("nan")})
+    assert not phase.met({"success_rate": 1.0})
+    with pytest.raises(ValueError, match=r"also\[0\]"):
+        CurriculumPhase("x", "random", "success_rate", ">", 0.5, also=(("energy", ">", 1.0),))
+    with pytest.raises(ValueError, match=r"also\[0\]"):
+        CurriculumPhase("x", "random", "success_rate", ">", 0.5, also=(("success_rate", ">"),))
+
+
+def test_the_default_curriculum_ends_with_an_encounter_stage_that_keeps_the_test_suites_out():
+    from sb3_colregs.scenarios import generate
+    from sb3_colregs.tesac.callbacks import PAPER_PHASES
+
+    assert [p.scenario for p in PAPER_PHASES] == ["static", "dynamic", "random"]
+    stage = PAPER_PHASES[2]
+    assert stage.met({"success_rate": 0.99, "compliance_rate": 0.95})
+    assert not stage.met({"success_rate": 0.99, "compliance_rate": 0.9})
+    # Every episode of the stage has 1-3 targets, each on a near-collision course with the own ship (the
+    # generator's DCPA bound of 100 m, from straight-line tracks), and some of them follow the rules.
+    behaviours = []
+    for seed in range(6):
+        spec = generate(stage.scenario, np.random.default_rng(seed), **stage.scenario_kwargs)
+        own = spec.own_ship
+        assert 1 <= len(spec.targets) <= 3 and spec.name == "random"
+        route = np.hypot(own.goal[0] - own.start[0], own.goal[1] - own.start[1])
+        assert 3000.0 - 1e-6 <= route <= 4000.0 + 1e-6
+        p0, v0 = np.array(own.start, float), own.speed * np.array([np.cos(own.heading), np.sin(own.heading)])
+        for t in spec.targets:
+            dp = np.array([t.north, t.east]) - p0
+            dv = t.speed * np.array([np.cos(t.course), np.sin(t.course)]) - v0
+            t_cpa = max(0.0, -float(dp @ dv) / float(dv @ dv))
+            assert np.linalg.norm(dp + dv * t_cpa) <= 100.0 + 1e-6
+            behaviours.append(t.behaviour)
+    assert "give_way" in behaviours and "constant" in behaviours

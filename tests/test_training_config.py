@@ -41,7 +41,7 @@ from sb3_colregs.training import TrainConfig, TrainConfigError
         ({"env_kwargs": {"reward": object()}}, "env_kwargs"),
         ({"curriculum": True, "env_id": "ColregsCrossing-v0"}, "curriculum"),
         ({"curriculum_start": 2}, "curriculum_start"),
-        ({"curriculum": True, "curriculum_start": 3}, "curriculum_start"),
+        ({"curriculum": True, "curriculum_start": 4}, "curriculum_start"),
         ({"load": "missing.zip"}, "load"),
         ({"hyperparams": "missing.yml"}, "hyperparams"),
     ],

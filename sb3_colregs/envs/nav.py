@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, ClassVar
@@ -25,6 +26,7 @@ from sb3_colregs.envs.rule_reward import VerdictLedger, shaping
 from sb3_colregs.navigation import COORDINATIONS, NavigationConfig, NavigationStack
 from sb3_colregs.planning.coordinator import Coordinator, CoordinatorConfig, Guidance, UnreachableGoalError
 from sb3_colregs.scenarios import GENERATORS, generate
+from sb3_colregs.units import wrap_to_pi
 from sb3_colregs.world.spec import ScenarioSpec
 from sb3_colregs.world.world import World, WorldConfig
 
@@ -57,6 +59,9 @@ class NavConfig:
     :param current_aware_planning: plan in travel time through the current (when the scenario has one).
     :param coordination: ``"role_agnostic"`` (the paper's replan around predicted targets whatever the role) or
         ``"role_aware"`` (COLREGs manoeuvres per latched role, :mod:`sb3_colregs.navigation.coordination`).
+    :param observe_manoeuvre: append the role-aware stack's active manoeuvre to ``ego``
+        (:data:`~sb3_colregs.envs.observation.MANOEUVRE_FEATURES`); needs ``coordination="role_aware"``. Off by
+        default so that the observation space of every existing checkpoint stays as it was.
     :param coordinator: settings of the global–local coordinator.
     :param reward: reward constants.
     :param world: world options (COLREGs thresholds, collision margins).
@@ -78,6 +83,7 @@ class NavConfig:
     prediction_horizon: float = 120.0
     current_aware_planning: bool = True
     coordination: str = "role_agnostic"
+    observe_manoeuvre: bool = False
     coordinator: CoordinatorConfig = field(
         default_factory=lambda: CoordinatorConfig(n_lookahead=3, planner="two_level")
     )
@@ -98,6 +104,11 @@ class NavConfig:
                 raise ValueError(f"NavConfig.{name} must be an int >= {low}, got {value!r}")
         if self.coordination not in COORDINATIONS:
             raise ValueError(f"NavConfig.coordination must be one of {COORDINATIONS}, got {self.coordination!r}")
+        if not isinstance(self.observe_manoeuvre, bool):
+            raise ValueError(f"NavConfig.observe_manoeuvre must be a bool, got {self.observe_manoeuvre!r}")
+        if self.observe_manoeuvre and self.coordination != "role_aware":
+            raise ValueError("NavConfig.observe_manoeuvre needs coordination='role_aware' (the role-agnostic stack "
+                             f"has no manoeuvre), got coordination={self.coordination!r}")
         for name, cls in (("coordinator", CoordinatorConfig), ("reward", RewardConfig), ("world", WorldConfig)):
             if not isinstance(getattr(self, name), cls):
                 raise ValueError(f"NavConfig.{name} must be a {cls.__name__}")
@@ -202,6 +213,10 @@ class ColregsNavEnv(gym.Env):
         if unknown:
             raise ValueError(f"unknown ColregsNavEnv option(s) {unknown}; NavConfig fields: "
                              f"{sorted(NavConfig.__dataclass_fields__)}")
+        for name in ("reward", "coordinator", "world"):
+            # A mapping (e.g. from --env-kwargs JSON) replaces those fields of the base config's section.
+            if isinstance(config_overrides.get(name), Mapping):
+                config_overrides[name] = _section(getattr(base, name), name, config_overrides[name])
         self.config = replace(base, **config_overrides) if config_overrides else base
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}")
@@ -212,7 +227,7 @@ class ColregsNavEnv(gym.Env):
         self.set_scenario(scenario, scenario_kwargs, case)
         cfg = self.config
         self._builder = ObservationBuilder(cfg.window, cfg.max_vessels, cfg.n_lookahead, cfg.n_sectors,
-                                           cfg.land_range, cfg.sensor_range)
+                                           cfg.land_range, cfg.sensor_range, cfg.observe_manoeuvre)
         self.observation_space = self._builder.observation_space
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         self.world: World | None = None
@@ -408,8 +423,16 @@ class ColregsNavEnv(gym.Env):
             speed_cmd_frac=self._speed_cmd_frac, cte=g.cross_track_error, heading_error=g.heading_error,
             waypoints=g.waypoints[: cfg.n_lookahead], goal=world.goal, land_ranges=land, current=current,
             time_left_frac=max(0.0, 1.0 - world.time / self.time_limit),
+            manoeuvre=self._manoeuvre_features() if cfg.observe_manoeuvre else None,
         )
         return self._builder.frame(pos, heading, world.velocity, fleet.sog, world.lengths, world.roles, ego)
+
+    def _manoeuvre_features(self) -> tuple[float, float] | None:
+        m = self.navigation.manoeuvre
+        if m is None:
+            return None
+        fleet = self._require_world().fleet
+        return float(wrap_to_pi(m.course - float(fleet.cog[0]))), float(m.speed_factor)
 
     # ------------------------------------------------------------------ render
     def render(self) -> np.ndarray | None:
@@ -449,6 +472,15 @@ def _checked_action(action: np.ndarray) -> np.ndarray:
     if not np.all(np.isfinite(a)):
         raise ValueError(f"action must be finite, got {a.tolist()}; the env state is unchanged")
     return np.clip(a, -1.0, 1.0)
+
+
+def _section(current: Any, name: str, values: Mapping[str, Any]) -> Any:
+    """``current`` (a config dataclass) with the fields in ``values`` replaced; unknown names are an error."""
+    known = current.__dataclass_fields__
+    unknown = sorted(set(values) - set(known))
+    if unknown:
+        raise ValueError(f"unknown {name} option(s) {unknown}; {type(current).__name__} fields: {sorted(known)}")
+    return replace(current, **values)
 
 
 def _polyline_length(points: np.ndarray) -> float:

@@ -8,7 +8,10 @@ Layout (``docs/design.md``): a ``Dict`` of dense padded arrays, window of k fram
 * ``rules`` (k, N_max, 6): one-hot latched responsibility code (:class:`~sb3_colregs.colregs.Encounter`) of the
   own ship towards each target (row 0 and padding all zeros).
 * ``ego`` (k, F_ego): columns :data:`EGO_FEATURES` — own motion, guidance from the global plan, the goal, the
-  static layer as ranges to land in sectors around the bow, and the current.
+  static layer as ranges to land in sectors around the bow, and the current; with ``manoeuvre=True`` four more
+  at the end: the role-aware stack's active COLREGs manoeuvre (whether one is active, its course relative to the
+  own course over ground as cos/sin, its speed as a fraction of the cruise speed), which a learned controller on
+  the role-aware stack needs in order to follow it (the COLREGs expert's actions depend on it).
 
 At reset the window is filled with copies of the first frame; each step it slides by one. Every returned
 array is freshly allocated (never a view of internal state).
@@ -27,14 +30,24 @@ CTE_SCALE = 200.0  # m
 CTE_CLIP = 5.0  # in CTE_SCALE units
 
 
-def ego_feature_names(n_lookahead: int, n_sectors: int) -> tuple[str, ...]:
-    """Names of the ego columns for a given number of look-ahead waypoints and land sectors."""
+MANOEUVRE_FEATURES = ("manoeuvre_active", "cos_manoeuvre_error", "sin_manoeuvre_error", "manoeuvre_speed_factor")
+
+
+def ego_feature_names(n_lookahead: int, n_sectors: int, manoeuvre: bool = False) -> tuple[str, ...]:
+    """Names of the ego columns for a given number of look-ahead waypoints and land sectors.
+
+    :param n_lookahead: look-ahead waypoints.
+    :param n_sectors: land-range sectors.
+    :param manoeuvre: append :data:`MANOEUVRE_FEATURES`.
+    """
     names = ["sog", "yaw_rate", "rudder", "speed_cmd", "cte", "cos_heading_error", "sin_heading_error"]
     for i in range(n_lookahead):
         names += [f"wp{i}_x", f"wp{i}_y"]
     names += ["goal_distance", "cos_goal_bearing", "sin_goal_bearing"]
     names += [f"land_{i}" for i in range(n_sectors)]
     names += ["current_x", "current_y", "time_left"]
+    if manoeuvre:
+        names += list(MANOEUVRE_FEATURES)
     return tuple(names)
 
 
@@ -47,6 +60,7 @@ class ObservationBuilder:
     :param n_sectors: land-range sectors around the bow in ``ego``.
     :param land_range: maximum land range in m (ranges are divided by it).
     :param sensor_range: targets farther than this (m) are not observed (paper: radar 5 km).
+    :param manoeuvre: the ego vector ends with :data:`MANOEUVRE_FEATURES`.
     """
 
     def __init__(
@@ -57,6 +71,7 @@ class ObservationBuilder:
         n_sectors: int = 12,
         land_range: float = 2000.0,
         sensor_range: float = 5000.0,
+        manoeuvre: bool = False,
     ) -> None:
         if window < 1:
             raise ValueError(f"window must be >= 1, got {window}")
@@ -72,7 +87,8 @@ class ObservationBuilder:
         self.n_sectors = n_sectors
         self.land_range = land_range
         self.sensor_range = sensor_range
-        self.ego_names = ego_feature_names(n_lookahead, n_sectors)
+        self.manoeuvre = bool(manoeuvre)
+        self.ego_names = ego_feature_names(n_lookahead, n_sectors, self.manoeuvre)
         self.ego_dim = len(self.ego_names)
         self._window: dict[str, np.ndarray] = {}
 
@@ -160,6 +176,7 @@ class ObservationBuilder:
         land_ranges: np.ndarray,
         current: np.ndarray,
         time_left_frac: float,
+        manoeuvre: tuple[float, float] | None = None,
     ) -> np.ndarray:
         """The ego vector laid out as :attr:`ego_names` (float64; cast in :meth:`frame`).
 
@@ -176,6 +193,9 @@ class ObservationBuilder:
         :param land_ranges: (n_sectors,) range to land per sector, m.
         :param current: (2,) current at the own ship (north, east), m/s.
         :param time_left_frac: remaining fraction of the time limit.
+        :param manoeuvre: with ``manoeuvre=True``: the active manoeuvre's ``(course − own course over ground in
+            rad, speed factor)``, or None when none is active (then the columns read inactive, no course error and
+            the cruise speed).
         """
         c, s = np.cos(own_heading), np.sin(own_heading)
         out = np.empty(self.ego_dim)
@@ -204,6 +224,12 @@ class ObservationBuilder:
         out[k] = (current[0] * c + current[1] * s) / VEL_SCALE
         out[k + 1] = (current[1] * c - current[0] * s) / VEL_SCALE
         out[k + 2] = time_left_frac
+        if self.manoeuvre:
+            if manoeuvre is None:
+                out[k + 3 :] = (0.0, 1.0, 0.0, 1.0)
+            else:
+                error, factor = manoeuvre
+                out[k + 3 :] = (1.0, np.cos(error), np.sin(error), factor)
         return out
 
     def reset(self, frame: dict[str, np.ndarray]) -> dict[str, np.ndarray]:

@@ -4,8 +4,19 @@ Phases (Table 4), each advancing automatically when its criterion holds on an ev
 
 1. ``static``  — islands only, until the success rate exceeds 98 %;
 2. ``dynamic`` — neutral vessels on straight tracks, until the collision rate is below 2 %;
-3. and 4. the adversarial phases (adversary pool, meta-learning) are not part of this release: the
-   curriculum ends after phase 2 and keeps training on its scenario.
+3. ``encounters`` — not in the paper's Table 4 (which goes from neutral traffic to the adversarial phases): random
+   single- and multi-ship encounters in open water (:func:`~sb3_colregs.scenarios.generators.random_encounter`:
+   every target on a near-collision course, half of them COLREGs-following give-way ships, half keeping course),
+   until the success rate exceeds 98 % *and* the pooled COLREGs compliance rate reaches 95 % — the two targets
+   of the project's evaluation. On the random-traffic stage the scored encounters are too few to learn or judge
+   the rules from (README, stage 2), hence a stage where every episode has them. The test suites stay out of
+   training: the 22 Imazu cases are fixed geometries of their own generator and ``ColregsCrossing-v0`` episodes
+   come from the crossing generator, neither of which the curriculum uses;
+4. and later: the adversarial phases (adversary pool, meta-learning) are not part of this release: the curriculum
+   ends after the encounter stage and keeps training on its scenario.
+
+A phase's criterion is one comparison (``metric op threshold``) plus any number of further ones (``also``), all of
+which must hold.
 
 Advancing calls ``env_method("set_scenario", name)`` on the training and the evaluation VecEnvs, so it works
 with ``DummyVecEnv`` and ``SubprocVecEnv`` alike; every evaluation and every switch is logged
@@ -52,6 +63,7 @@ class CurriculumPhase:
     :param op: comparison, one of ``>``, ``<``, ``>=``, ``<=``.
     :param threshold: the criterion's threshold (rates in [0, 1]).
     :param scenario_kwargs: options for the scenario generator (e.g. shorter routes).
+    :param also: further ``(metric, op, threshold)`` comparisons that must hold as well.
     """
 
     name: str
@@ -60,25 +72,46 @@ class CurriculumPhase:
     op: str
     threshold: float
     scenario_kwargs: dict[str, Any] = field(default_factory=dict)
+    also: tuple[tuple[str, str, float], ...] = ()
 
     def __post_init__(self) -> None:
-        if self.metric not in METRICS:
-            raise ValueError(f"CurriculumPhase.metric must be one of {METRICS}, got {self.metric!r}")
-        if self.op not in _OPS:
-            raise ValueError(f"CurriculumPhase.op must be one of {sorted(_OPS)}, got {self.op!r}")
-        if not math.isfinite(self.threshold):
-            raise ValueError(f"CurriculumPhase.threshold must be finite, got {self.threshold}")
+        object.__setattr__(self, "also", tuple(tuple(c) for c in self.also))
+        for i, criterion in enumerate(self.criteria):
+            where = "" if i == 0 else f" (also[{i - 1}])"
+            if len(criterion) != 3:
+                raise ValueError(f"CurriculumPhase.also[{i - 1}] must be (metric, op, threshold), got {criterion!r}")
+            metric, op, threshold = criterion
+            if metric not in METRICS:
+                raise ValueError(f"CurriculumPhase.metric{where} must be one of {METRICS}, got {metric!r}")
+            if op not in _OPS:
+                raise ValueError(f"CurriculumPhase.op{where} must be one of {sorted(_OPS)}, got {op!r}")
+            if not (isinstance(threshold, (int, float)) and math.isfinite(threshold)):
+                raise ValueError(f"CurriculumPhase.threshold{where} must be finite, got {threshold!r}")
+
+    @property
+    def criteria(self) -> tuple[tuple[str, str, float], ...]:
+        """All comparisons of the criterion, the main one first."""
+        return ((self.metric, self.op, self.threshold), *self.also)
 
     def met(self, results: dict[str, float]) -> bool:
-        """Whether the phase's criterion holds for an evaluation result."""
-        value = results.get(self.metric)
-        return value is not None and not math.isnan(value) and _OPS[self.op](value, self.threshold)
+        """Whether every comparison of the phase's criterion holds for an evaluation result (NaN never does)."""
+        for metric, op, threshold in self.criteria:
+            value = results.get(metric)
+            if value is None or math.isnan(value) or not _OPS[op](value, threshold):
+                return False
+        return True
 
 
-#: Table 4 of the paper, phases 1–2.
+#: The encounter stage's scenarios: 1–3 targets on near-collision courses, half of them give-way ships, on
+#: 3–4 km routes (~10 min of sailing at 5 m/s, so that an evaluation of 10 episodes stays short).
+ENCOUNTER_SCENARIO: dict[str, Any] = {"max_targets": 3, "route_length": (3000.0, 4000.0), "colregs_fraction": 0.5}
+
+#: Table 4 of the paper, phases 1–2, then the encounter stage (module docstring).
 PAPER_PHASES: tuple[CurriculumPhase, ...] = (
     CurriculumPhase("phase1_static", "static", "success_rate", ">", 0.98),
     CurriculumPhase("phase2_dynamic", "dynamic", "collision_rate", "<", 0.02),
+    CurriculumPhase("phase3_encounters", "random", "success_rate", ">", 0.98, dict(ENCOUNTER_SCENARIO),
+                    also=(("compliance_rate", ">=", 0.95),)),
 )
 
 

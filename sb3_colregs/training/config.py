@@ -105,7 +105,8 @@ class TrainConfig:
     :param eval_episodes: episodes per evaluation.
     :param save_freq: checkpoint every this many env steps (0 = never).
     :param curriculum: the paper's Table 4 curriculum (``env_id`` in :data:`CURRICULUM_ENVS`).
-    :param curriculum_start: curriculum phase to start in (1 = static, 2 = dynamic), e.g. after ``load``.
+    :param curriculum_start: curriculum phase to start in (1 = static, 2 = dynamic, 3 = encounters), e.g. after
+        ``load``.
     :param load: start from this checkpoint (a ``.zip`` of the same algorithm): its weights and hyperparameters, a
         new step counter and an empty replay buffer.
     :param demo_episodes: seed the replay buffer with this many noisy demonstration episodes (TE-SAC only; with
