@@ -44,3 +44,18 @@ def test_setup_failures_raise_before_training(tmp_path: Path) -> None:
         train(TrainConfig("tesac", env_id="ColregsNav-v0", env_kwargs={"scenario": "nowhere"}, log_folder=tmp_path,
                           verbose=0))
     assert not list(tmp_path.glob("**/*.zip"))
+
+
+def test_a_curriculum_run_starts_and_demonstrates_in_its_phase_s_scenario() -> None:
+    # The first episode and the demonstrations are built before the curriculum callback's first switch, so the
+    # env kwargs themselves must carry the starting phase's generator options (here the encounter stage's routes).
+    from sb3_colregs.tesac.callbacks import ENCOUNTER_SCENARIO, PAPER_PHASES
+    from sb3_colregs.training.recipe import _env_kwargs
+
+    config = TrainConfig(algo="tesac", env_id="ColregsNav-v0", curriculum=True, curriculum_start=3,
+                         env_kwargs={"coordination": "role_aware"})
+    assert PAPER_PHASES[2].scenario_kwargs == ENCOUNTER_SCENARIO
+    assert _env_kwargs(config) == {"coordination": "role_aware", "scenario": "random",
+                                   "scenario_kwargs": ENCOUNTER_SCENARIO}
+    mine = TrainConfig(algo="tesac", env_id="ColregsNav-v0", curriculum=True, env_kwargs={"scenario": "crossing"})
+    assert _env_kwargs(mine) == {"scenario": "crossing"}

@@ -215,12 +215,15 @@ def _check_resume(config: TrainConfig, resolved: ResolvedModel, point: ResumePoi
 
 
 def _env_kwargs(config: TrainConfig) -> dict[str, Any]:
-    """``gymnasium.make`` kwargs: the config's, with the curriculum's first scenario unless one is given."""
+    """``gymnasium.make`` kwargs: the config's, with the curriculum's first scenario and its options unless a
+    scenario is given (the first episode and the demonstrations are then the phase's, as every later one)."""
     env_kwargs = dict(config.env_kwargs)
-    if config.curriculum:
+    if config.curriculum and "scenario" not in env_kwargs:
         from sb3_colregs.tesac.callbacks import PAPER_PHASES
 
-        env_kwargs.setdefault("scenario", PAPER_PHASES[config.curriculum_start - 1].scenario)
+        phase = PAPER_PHASES[config.curriculum_start - 1]
+        env_kwargs["scenario"] = phase.scenario
+        env_kwargs["scenario_kwargs"] = {**phase.scenario_kwargs, **env_kwargs.get("scenario_kwargs", {})}
     return env_kwargs
 
 
