@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -61,7 +62,7 @@ def test_latency_and_jitter_delays() -> None:
     # Uniform jitter on [0, 0.05]: mean 0.125, σ of the mean 0.05 / sqrt(12 n).
     assert abs(delay.mean() - 0.125) < Z * 0.05 / math.sqrt(12 * delay.size)
     assert len(msgs) == t_send.size  # no loss configured
-    assert all(a.delivered <= b.delivered for a, b in zip(msgs, msgs[1:]))  # in delivery order
+    assert all(a.delivered <= b.delivered for a, b in itertools.pairwise(msgs))  # in delivery order
 
 
 def test_constant_latency_delivers_by_send_time_finer_than_a_step() -> None:

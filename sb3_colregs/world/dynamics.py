@@ -331,6 +331,20 @@ class VesselBatch:
         """(n,) turn-rate cap (rad/s) used in the last step (at the initial speed before any step)."""
         return self._cap.copy()
 
+    def displace(self, d_heading: np.ndarray, d_surge: np.ndarray) -> None:
+        """Add a wave-frequency motion increment to the pose (``sb3_colregs.world.waves``): the heading turns by
+        ``d_heading`` (rad, wrapped to [-π, π)) and the position moves ``d_surge`` m along the new heading. The
+        velocities (the low-frequency motion) are left as they are.
+
+        :param d_heading: (n,) heading increments, rad.
+        :param d_surge: (n,) surge displacements, m.
+        """
+        x = self._x
+        psi = x[_PSI] + d_heading
+        x[_PSI] = (psi + math.pi) % _TWO_PI - math.pi
+        x[_N] += d_surge * np.cos(x[_PSI])
+        x[_E] += d_surge * np.sin(x[_PSI])
+
     # ------------------------------------------------------------------ copies and state
     def copy(self) -> VesselBatch:
         """An independent copy (same parameters, same state, same future)."""

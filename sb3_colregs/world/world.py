@@ -76,6 +76,7 @@ from sb3_colregs.world.energy import EnergyMeter
 from sb3_colregs.world.spec import ScenarioSpec
 from sb3_colregs.world.traffic import Traffic
 from sb3_colregs.world.vessel import get_vessel_class
+from sb3_colregs.world.waves import WaveMotion, sea_state
 
 _EPS_V2 = 1e-12  # (m/s)²: below this the relative velocity is treated as zero (CPA convention)
 
@@ -88,12 +89,15 @@ class WorldConfig:
     :param collision_margin: m added to (L_os + L_ts)/2 for the collision test (>= 0).
     :param grounding_margin: m added to L_os/2 for the grounding test (>= 0).
     :param record: record a :class:`Trajectory` of every step.
+    :param sea_state: Douglas sea state 0–3 (:mod:`sb3_colregs.world.waves`): wave-frequency yaw and surge of
+        every vessel; 0 (the default) has no waves and draws nothing.
     """
 
     colregs: ColregsConfig = field(default_factory=ColregsConfig)
     collision_margin: float = 0.0
     grounding_margin: float = 0.0
     record: bool = True
+    sea_state: int = 0
 
     def __post_init__(self) -> None:
         if not isinstance(self.colregs, ColregsConfig):
@@ -102,6 +106,7 @@ class WorldConfig:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0.0):
                 raise ValueError(f"{name}: must be a finite number >= 0 (m), got {v!r}")
+        sea_state(self.sea_state)  # raises ValueError naming the field
 
 
 @dataclass(frozen=True, eq=False)
@@ -308,6 +313,11 @@ class World:
         # gigabytes up front.
         self._recorder = _Recorder(self.n, int(min(spec.time_limit or 3600.0, 3600.0) + 2)) if cfg.record else None
         self._init_ships()
+        # Waves draw from a child generator seeded from ``rng``: snapshot/restore copy it with the wave state.
+        self.waves: WaveMotion | None = None
+        if cfg.sea_state:
+            child = np.random.default_rng(int(rng.integers(0, 2**63 - 1)))
+            self.waves = WaveMotion(cfg.sea_state, self.lengths, child)
         # Before the first step the fleet knows no current: ground velocity = water velocity + current.
         self._vel0 = None
         if self._current_kind != "none":
@@ -399,6 +409,8 @@ class World:
         self._prev_ppn = self._ppn
         self._prev_ppe = self._ppe
         fleet.step(rudder, speed, self._current_at(), dt)
+        if self.waves is not None:
+            fleet.displace(*self.waves.step(dt))
         # Own-ship P·dt in plain floats: the formula of energy.brake_power (tested equal), ~1 µs instead of
         # ~10 µs for EnergyMeter.update's array checks on one vessel.
         u, d = abs(float(fleet.speed[0])), float(fleet.rudder[0])
@@ -696,6 +708,7 @@ class World:
             "traffic": copy.deepcopy(self.traffic),
             "autopilot": copy.deepcopy(self.autopilot),
             "tracker": copy.deepcopy(self.tracker),
+            "waves": copy.deepcopy(self.waves),
             "energy": (self.energy.energy_j.copy(), self.energy.elapsed),
             "recorder": None if self._recorder is None else self._recorder.state(),
             "derived": {k: copy.copy(getattr(self, k)) for k in self._DERIVED},
@@ -707,6 +720,7 @@ class World:
         self.traffic = copy.deepcopy(snap["traffic"])
         self.autopilot = copy.deepcopy(snap["autopilot"])
         self.tracker = copy.deepcopy(snap["tracker"])
+        self.waves = copy.deepcopy(snap["waves"])
         self.energy.energy_j[:] = snap["energy"][0]
         self.energy.elapsed = snap["energy"][1]
         if self._recorder is not None:
