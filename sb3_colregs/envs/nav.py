@@ -22,13 +22,18 @@ from sb3_colregs.envs.reward import (
     total_reward,
 )
 from sb3_colregs.envs.rule_reward import VerdictLedger, shaping
-from sb3_colregs.navigation import COORDINATIONS, NavigationConfig, NavigationStack
+from sb3_colregs.navigation import COORDINATIONS, NavigationConfig, NavigationStack, SensingConfig
+from sb3_colregs.navigation.channel import LOSS_MODELS
 from sb3_colregs.planning.coordinator import Coordinator, CoordinatorConfig, Guidance, UnreachableGoalError
 from sb3_colregs.scenarios import GENERATORS, generate
 from sb3_colregs.world.spec import ScenarioSpec
 from sb3_colregs.world.world import World, WorldConfig
 
 _FILE_SUFFIXES = (".yaml", ".yml", ".json")
+#: Values of ``NavConfig.observation``.
+OBSERVATIONS: tuple[str, ...] = ("ground_truth", "fused")
+#: Length (m) a fused node gets when neither the camera nor AIS has classified its vessel.
+UNKNOWN_LENGTH = 20.0
 
 
 @dataclass(frozen=True)
@@ -60,6 +65,16 @@ class NavConfig:
     :param coordinator: settings of the global–local coordinator.
     :param reward: reward constants.
     :param world: world options (COLREGs thresholds, collision margins).
+    :param observation: ``"ground_truth"`` (the default: the vessels' true states inside ``sensor_range``) or
+        ``"fused"`` (the vessel nodes from the confirmed tracks of the radar/camera/AIS fusion,
+        :mod:`sb3_colregs.navigation.sensing`, with an extra ``confidence`` key).
+    :param sea_state: Douglas sea state 0–3: wave-induced yaw and surge of every vessel
+        (:mod:`sb3_colregs.world.waves`) and, with ``observation="fused"``, the sensors' noise, detection and
+        clutter; 0 (the default) is today's calm world.
+    :param latency_s: s of AIS (and team message) latency, finer than ``dt`` (fused observation only).
+    :param packet_loss: fraction of AIS messages lost, in [0, 1) (fused observation only).
+    :param packet_loss_model: ``"bernoulli"`` or ``"gilbert_elliott"`` (bursty, :mod:`sb3_colregs.navigation.channel`).
+    :param burst_length: mean burst of consecutive losses of the Gilbert–Elliott channel, messages.
     """
 
     dt: float = 1.0
@@ -83,6 +98,12 @@ class NavConfig:
     )
     reward: RewardConfig = field(default_factory=RewardConfig)
     world: WorldConfig = field(default_factory=WorldConfig)
+    observation: str = "ground_truth"
+    sea_state: int = 0
+    latency_s: float = 0.0
+    packet_loss: float = 0.0
+    packet_loss_model: str = "bernoulli"
+    burst_length: float = 3.0
 
     def __post_init__(self) -> None:
         for name in ("dt", "land_range", "sensor_range", "goal_radius", "time_limit_factor", "risk_replan_time",
@@ -103,6 +124,33 @@ class NavConfig:
                 raise ValueError(f"NavConfig.{name} must be a {cls.__name__}")
         if not self.world.record:
             raise ValueError("NavConfig.world.record must be True: episode metrics need the trajectory")
+        if self.observation not in OBSERVATIONS:
+            raise ValueError(f"NavConfig.observation must be one of {OBSERVATIONS}, got {self.observation!r}")
+        if isinstance(self.sea_state, bool) or self.sea_state not in (0, 1, 2, 3):
+            raise ValueError(f"NavConfig.sea_state must be an int in 0..3 (Douglas code), got {self.sea_state!r}")
+        if not (isinstance(self.latency_s, (int, float)) and math.isfinite(self.latency_s) and self.latency_s >= 0):
+            raise ValueError(f"NavConfig.latency_s must be a finite number >= 0, got {self.latency_s!r}")
+        if not (isinstance(self.packet_loss, (int, float)) and 0.0 <= self.packet_loss < 1.0):
+            raise ValueError(f"NavConfig.packet_loss must be a number in [0, 1), got {self.packet_loss!r}")
+        if self.packet_loss_model not in LOSS_MODELS:
+            raise ValueError(f"NavConfig.packet_loss_model must be one of {LOSS_MODELS}, got "
+                             f"{self.packet_loss_model!r}")
+        if self.observation == "fused":
+            self.sensing()  # a channel that cannot exist (burst too short for the loss) fails here
+
+    def sensing(self) -> SensingConfig | None:
+        """The own ship's sensing (``observation="fused"``), else None."""
+        if self.observation != "fused":
+            return None
+        try:
+            return SensingConfig.with_channel(self.sea_state, self.latency_s, self.packet_loss,
+                                              self.packet_loss_model, self.burst_length)
+        except ValueError as exc:
+            raise ValueError(f"NavConfig.burst_length / packet_loss: {exc}") from exc
+
+    def world_config(self) -> WorldConfig:
+        """``world`` with this config's ``sea_state``."""
+        return self.world if self.world.sea_state == self.sea_state else replace(self.world, sea_state=self.sea_state)
 
     def navigation(self) -> NavigationConfig:
         """The own ship's :class:`~sb3_colregs.navigation.NavigationConfig` implied by these options.
@@ -116,7 +164,7 @@ class NavConfig:
             radar_range=min(self.sensor_range, 1.2 * r_colregs), risk_replan_time=self.risk_replan_time,
             risk_dcpa=self.reward.d_safe, r_colregs=r_colregs, prediction_horizon=self.prediction_horizon,
             current_aware_planning=self.current_aware_planning, coordination=self.coordination,
-            coordinator=self.coordinator,
+            coordinator=self.coordinator, sensing=self.sensing(),
         )
 
 
@@ -211,8 +259,13 @@ class ColregsNavEnv(gym.Env):
         self._generator = ""
         self.set_scenario(scenario, scenario_kwargs, case)
         cfg = self.config
+        self._fused = cfg.observation == "fused"
+        if not self._fused and (cfg.latency_s > 0 or cfg.packet_loss > 0):
+            gym.logger.warn("latency_s and packet_loss act on the AIS of the fused observation; with "
+                            "observation='ground_truth' they change nothing (pass observation='fused')")
         self._builder = ObservationBuilder(cfg.window, cfg.max_vessels, cfg.n_lookahead, cfg.n_sectors,
-                                           cfg.land_range, cfg.sensor_range)
+                                           cfg.land_range, cfg.sensor_range, confidence=self._fused)
+        self._world_config = cfg.world_config()
         self.observation_space = self._builder.observation_space
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         self.world: World | None = None
@@ -295,7 +348,7 @@ class ColregsNavEnv(gym.Env):
         super().reset(seed=seed)
         cfg = self.config
         spec = self._next_spec()
-        world = World(spec, self.np_random, cfg.world)
+        world = World(spec, self.np_random, self._world_config)
         cruise = spec.own_ship.speed if spec.own_ship.speed > 0 else 0.5 * world.params[0].U_max
         try:
             guidance = self.navigation.reset(world, self.np_random, cruise_speed=cruise)
@@ -347,6 +400,8 @@ class ColregsNavEnv(gym.Env):
             "near_miss": bool(near_miss),
             "out_of_area": bool(world.out_of_area),
         }
+        if self._fused:
+            info["sensing"] = self._sensing_info()
         obs = self._builder.push(self._frame())
         self._episode_over = terminated or truncated
         if terminated or truncated:
@@ -409,7 +464,57 @@ class ColregsNavEnv(gym.Env):
             waypoints=g.waypoints[: cfg.n_lookahead], goal=world.goal, land_ranges=land, current=current,
             time_left_frac=max(0.0, 1.0 - world.time / self.time_limit),
         )
+        if self._fused:
+            return self._fused_frame(ego)
         return self._builder.frame(pos, heading, world.velocity, fleet.sog, world.lengths, world.roles, ego)
+
+    def _fused_frame(self, ego: np.ndarray) -> dict[str, np.ndarray]:
+        """The frame with the vessel nodes from the confirmed tracks (own ship from its own navigation)."""
+        world, fleet = self.world, self.world.fleet
+        tr = self.navigation.tracks
+        k = 0 if tr is None else len(tr)
+        pos = np.empty((k + 1, 2))
+        vel = np.empty((k + 1, 2))
+        pos[0] = fleet.position[0]
+        vel[0] = world.velocity[0]
+        heading = np.empty(k + 1)
+        heading[0] = fleet.heading[0]
+        length = np.empty(k + 1)
+        length[0] = world.lengths[0]
+        roles = np.zeros(k, dtype=np.int64)
+        conf = np.zeros(k)
+        if k:
+            pos[1:], vel[1:] = tr.position, tr.velocity
+            heading[1:] = np.arctan2(tr.velocity[:, 1], tr.velocity[:, 0])  # course over ground for the heading
+            length[1:] = np.where(np.isnan(tr.length), UNKNOWN_LENGTH, tr.length)
+            # The latched roles are the world's (its role tracker runs on the true states): a track inherits the
+            # role of the vessel it follows, a false-alarm track none.
+            real = tr.truth >= 0
+            roles[real] = np.asarray(world.roles)[tr.truth[real]]
+            conf = tr.confidence
+        sog = np.hypot(vel[:, 0], vel[:, 1])
+        return self._builder.frame(pos, heading, vel, sog, length, roles, ego, confidence=conf)
+
+    def sensing_health(self) -> float:
+        """Health of what the agent sees, in [0, 1]: 1 with the ground-truth observation; with the fused one the
+        lowest of the sources' health (radar, camera: :meth:`~sb3_colregs.navigation.fusion.TrackFusion.health`)
+        and of the confidences of the confirmed tracks inside the COLREGs range."""
+        if not self._fused or self.navigation.sensing is None:
+            return 1.0
+        return float(self._sensing_info()["health"])
+
+    def _sensing_info(self) -> dict[str, Any]:
+        suite = self.navigation.sensing
+        sources = suite.health
+        beat = [v for name, v in sources.items() if name in ("radar", "camera")]
+        tr = self.navigation.tracks
+        conf = 1.0
+        if tr is not None and len(tr):
+            near = np.hypot(*(tr.position - self.world.fleet.position[0]).T) <= self.config.world.colregs.r_colregs
+            if near.any():
+                conf = float(tr.confidence[near].min())
+        health = min([conf, *beat])
+        return {"health": health, "sources": sources, "min_confidence": conf, "n_tracks": 0 if tr is None else len(tr)}
 
     # ------------------------------------------------------------------ render
     def render(self) -> np.ndarray | None:

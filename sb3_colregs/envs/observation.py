@@ -9,6 +9,9 @@ Layout (``docs/design.md``): a ``Dict`` of dense padded arrays, window of k fram
   own ship towards each target (row 0 and padding all zeros).
 * ``ego`` (k, F_ego): columns :data:`EGO_FEATURES` — own motion, guidance from the global plan, the goal, the
   static layer as ranges to land in sectors around the bow, and the current.
+* ``confidence`` (k, N_max), only with ``confidence=True`` (the env's ``observation="fused"``): the fusion's
+  confidence of each node's track (row 0, the own ship, 1; padding 0). A separate key, so that the node feature
+  count, and with it every model trained on the ground-truth layout, stays the same.
 
 At reset the window is filled with copies of the first frame; each step it slides by one. Every returned
 array is freshly allocated (never a view of internal state).
@@ -47,6 +50,7 @@ class ObservationBuilder:
     :param n_sectors: land-range sectors around the bow in ``ego``.
     :param land_range: maximum land range in m (ranges are divided by it).
     :param sensor_range: targets farther than this (m) are not observed (paper: radar 5 km).
+    :param confidence: add the ``confidence`` key (module docstring).
     """
 
     def __init__(
@@ -57,6 +61,7 @@ class ObservationBuilder:
         n_sectors: int = 12,
         land_range: float = 2000.0,
         sensor_range: float = 5000.0,
+        confidence: bool = False,
     ) -> None:
         if window < 1:
             raise ValueError(f"window must be >= 1, got {window}")
@@ -72,6 +77,7 @@ class ObservationBuilder:
         self.n_sectors = n_sectors
         self.land_range = land_range
         self.sensor_range = sensor_range
+        self.confidence = bool(confidence)
         self.ego_names = ego_feature_names(n_lookahead, n_sectors)
         self.ego_dim = len(self.ego_names)
         self._window: dict[str, np.ndarray] = {}
@@ -80,14 +86,15 @@ class ObservationBuilder:
     def observation_space(self) -> spaces.Dict:
         """The ``Dict`` observation space."""
         k, n = self.window, self.max_vessels
-        return spaces.Dict(
-            {
-                "nodes": spaces.Box(-np.inf, np.inf, (k, n, N_NODE_FEATURES), np.float32),
-                "mask": spaces.Box(0.0, 1.0, (k, n), np.float32),
-                "rules": spaces.Box(0.0, 1.0, (k, n, N_RULES), np.float32),
-                "ego": spaces.Box(-np.inf, np.inf, (k, self.ego_dim), np.float32),
-            }
-        )
+        boxes = {
+            "nodes": spaces.Box(-np.inf, np.inf, (k, n, N_NODE_FEATURES), np.float32),
+            "mask": spaces.Box(0.0, 1.0, (k, n), np.float32),
+            "rules": spaces.Box(0.0, 1.0, (k, n, N_RULES), np.float32),
+            "ego": spaces.Box(-np.inf, np.inf, (k, self.ego_dim), np.float32),
+        }
+        if self.confidence:
+            boxes["confidence"] = spaces.Box(0.0, 1.0, (k, n), np.float32)
+        return spaces.Dict(boxes)
 
     def frame(
         self,
@@ -98,6 +105,7 @@ class ObservationBuilder:
         length: np.ndarray,
         roles: np.ndarray,
         ego: np.ndarray,
+        confidence: np.ndarray | None = None,
     ) -> dict[str, np.ndarray]:
         """One frame from the vessel states (row 0 = own ship).
 
@@ -108,6 +116,7 @@ class ObservationBuilder:
         :param length: (N,) lengths, m.
         :param roles: (N−1,) latched ``Encounter`` codes towards each target.
         :param ego: (F_ego,) ego vector (see :meth:`ego_vector`).
+        :param confidence: (N−1,) confidence of each target, in [0, 1] (with ``confidence=True`` only).
         :return: dict of float32 arrays ``nodes`` (N_max, F), ``mask`` (N_max,), ``rules`` (N_max, 6), ``ego``.
         """
         c, s = np.cos(heading[0]), np.sin(heading[0])
@@ -142,7 +151,15 @@ class ObservationBuilder:
         codes = roles[seen - 1]
         has_role = codes > 0
         rules[np.arange(1, m)[has_role], codes[has_role]] = 1.0
-        return {"nodes": nodes, "mask": mask, "rules": rules, "ego": ego.astype(np.float32)}
+        out = {"nodes": nodes, "mask": mask, "rules": rules, "ego": ego.astype(np.float32)}
+        if self.confidence:
+            if confidence is None:
+                raise ValueError("confidence: the builder was made with confidence=True; pass one per target")
+            conf = np.zeros(self.max_vessels, np.float32)
+            conf[0] = 1.0
+            conf[1:m] = confidence[seen - 1]
+            out["confidence"] = conf
+        return out
 
     def ego_vector(
         self,

@@ -5,7 +5,9 @@ person): at :meth:`~NavigationStack.reset` it plans the global route with the en
 (:class:`~sb3_colregs.planning.coordinator.Coordinator`), and each :meth:`~NavigationStack.update`
 
 1. takes a radar sweep when one is due (:class:`~sb3_colregs.navigation.sensors.Radar`) and queues it for the
-   EKF (:class:`~sb3_colregs.navigation.tracking.TargetTracking`);
+   EKF (:class:`~sb3_colregs.navigation.tracking.TargetTracking`); with ``NavigationConfig.sensing`` it then runs
+   the radar, camera and AIS models and their fusion (:class:`~sb3_colregs.navigation.sensing.SensorSuite`) into
+   :attr:`~NavigationStack.tracks`;
 2. asks the :class:`~sb3_colregs.navigation.risk.RiskMonitor` whether a sustained small DCPA calls for a replan,
    and if so fuses the queued fixes and puts the EKF-predicted tracks of the dangerous vessels into the
    planner's costs (paper Sec. 3.5);
@@ -39,8 +41,10 @@ import numpy as np
 
 from sb3_colregs.colregs import ColregsConfig, RoleTracker
 from sb3_colregs.navigation.coordination import RoleAwareCoordination
+from sb3_colregs.navigation.fusion import Tracks
 from sb3_colregs.navigation.manoeuvre import Manoeuvre, RoleAwareConfig
 from sb3_colregs.navigation.risk import RiskMonitor
+from sb3_colregs.navigation.sensing import SensingConfig, SensorSuite
 from sb3_colregs.navigation.sensors import Radar
 from sb3_colregs.navigation.steering import lookahead_point
 from sb3_colregs.navigation.tracking import TargetTracking
@@ -73,6 +77,8 @@ class NavigationConfig:
     :param coordination: ``"role_agnostic"`` (the paper's risk replan, the default) or ``"role_aware"`` (COLREGs
         duties per latched role, module docstring).
     :param role_aware: settings of the role-aware coordination.
+    :param sensing: radar, camera and AIS fused into tracks (:mod:`sb3_colregs.navigation.sensing`), run every
+        update after the radar fix; None (the default): no such sensing (and no draws for it).
     """
 
     dt: float = 1.0
@@ -88,6 +94,7 @@ class NavigationConfig:
                                                                                      planner="two_level"))
     coordination: str = "role_agnostic"
     role_aware: RoleAwareConfig = field(default_factory=RoleAwareConfig)
+    sensing: SensingConfig | None = None
 
     def __post_init__(self) -> None:
         for name in ("dt", "radar_period", "radar_std", "radar_range", "risk_replan_time", "risk_dcpa", "r_colregs",
@@ -99,6 +106,8 @@ class NavigationConfig:
             raise ValueError(f"NavigationConfig.coordination must be one of {COORDINATIONS}, got {self.coordination!r}")
         if not isinstance(self.role_aware, RoleAwareConfig):
             raise ValueError("NavigationConfig.role_aware must be a RoleAwareConfig")
+        if self.sensing is not None and not isinstance(self.sensing, SensingConfig):
+            raise ValueError("NavigationConfig.sensing must be a SensingConfig or None")
 
     @property
     def obstacle_step(self) -> float:
@@ -127,6 +136,10 @@ class NavigationStack:
         #: The role-aware coordination (duties and manoeuvre) of the present episode; None when role-agnostic.
         self.duties: RoleAwareCoordination | None = None
         self._tracker: RoleTracker | None = None
+        #: Radar, camera and AIS fused into tracks (``config.sensing``), else None.
+        self.sensing: SensorSuite | None = SensorSuite(cfg.sensing) if cfg.sensing is not None else None
+        #: The confirmed tracks of the last update (``config.sensing`` only).
+        self.tracks: Tracks | None = None
 
     def reset(
         self,
@@ -159,6 +172,8 @@ class NavigationStack:
         self.coordinator.plan(world.fleet.position[self.ship], world.goal if goal is None else np.asarray(goal))
         self.radar.reset()
         self.tracking.reset()
+        if self.sensing is not None:
+            self.sensing.reset(float(world.time))
         self.risk.reset(world.n - 1)
         self.duties = self._tracker = None
         if cfg.coordination == "role_aware":
@@ -212,6 +227,8 @@ class NavigationStack:
         fix = self.radar.sweep(world.time, rel.ranges, rel.position, rel.velocity, self._rng)
         if fix is not None:
             self.tracking.add(fix)
+        if self.sensing is not None:
+            self.tracks = self.sensing.update(world, rel, self.ship, self._rng)
         return rel
 
     def _risk_feedback(self, rel: Any) -> None:
