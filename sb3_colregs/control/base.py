@@ -105,7 +105,8 @@ class SB3Controller(Controller):
 
     :param model: an SB3 model (anything with ``predict`` and ``observation_space``).
     :param env: the env it will drive; its observation space must equal the model's, or flatten to it (a model
-        trained behind ``FlattenObservation``).
+        trained behind ``FlattenObservation``). A Dict env may have keys the model does not know (the ``confidence``
+        of ``observation="fused"``): they are dropped before ``predict``.
     :param name: name in tables (default the model's class name in lower case).
     :raises ValueError: the spaces do not match.
     """
@@ -115,8 +116,19 @@ class SB3Controller(Controller):
         self.name = name or type(model).__name__.lower()
         env_space = env.observation_space
         model_space = model.observation_space
-        self._env_space = env_space
         self._flatten = False
+        #: Keys of a Dict observation the model reads (None: pass the observation as it is).
+        self._keys: tuple[str, ...] | None = None
+        if (isinstance(env_space, spaces.Dict) and isinstance(model_space, spaces.Dict)
+                and set(model_space.spaces) < set(env_space.spaces)):
+            self._keys = tuple(model_space.spaces)
+            env_space = spaces.Dict({k: env_space[k] for k in self._keys})
+        elif (isinstance(env_space, spaces.Dict) and isinstance(model_space, spaces.Box)
+              and "confidence" in env_space.spaces
+              and model_space.shape == spaces.flatten_space(_without(env_space, "confidence")).shape):
+            env_space = _without(env_space, "confidence")  # a flat model trained on the ground-truth layout
+            self._keys = tuple(env_space.spaces)
+        self._env_space = env_space
         if _same_space(model_space, env_space):
             pass
         elif isinstance(env_space, spaces.Dict) and isinstance(model_space, spaces.Box) and (
@@ -134,10 +146,16 @@ class SB3Controller(Controller):
             raise ValueError(f"{self.name}: the model's action space {a_model} does not match the env's {a_env}")
 
     def act(self, env: Any, obs: Any) -> np.ndarray:
+        if self._keys is not None:
+            obs = {k: obs[k] for k in self._keys}
         if self._flatten:
             obs = spaces.flatten(self._env_space, obs)
         action, _ = self.model.predict(obs, deterministic=True)
         return np.asarray(action, dtype=np.float32).reshape(-1)
+
+
+def _without(space: spaces.Dict, key: str) -> spaces.Dict:
+    return spaces.Dict({k: v for k, v in space.spaces.items() if k != key})
 
 
 def _flat_shape(space: spaces.Space) -> Any:

@@ -9,14 +9,17 @@ acceleration (Bar-Shalom, Li & Kirubarajan 2001, Sec. 6.2.2; the model of :mod:`
    distance d² = yᵀ S⁻¹ y of every (track, detection) pair, pairs beyond the χ²(2) gate of probability ``gate``
    forbidden, the assignment of least total d² by ``scipy.optimize.linear_sum_assignment``; *update* the assigned
    tracks (position, and velocity for AIS) with the source's covariance divided by its weight; detections left
-   over start tentative tracks (only from a source whose health is at least ``init_health``);
+   over start tentative tracks (only from a source whose health is at least ``init_health``, and not just beyond
+   the gate of a confirmed track: ``exclusion_nis``);
 3. *track management*, M-of-N: a tentative track is confirmed once it was updated in ``confirm_m`` of its last
    ``confirm_n`` scans and dropped if it is not confirmed after ``confirm_n`` scans (a source with identities,
    ``confirm_sources``, AIS, confirms at once); a confirmed track is dropped after ``delete_after`` s without an
    update (25 s: an AIS-only track outlives one lost 10 s report).
 
 *Consistency checks and confidence weights.* For every assigned detection the normalised innovation squared
-(NIS) against the track, computed with the source's nominal covariance, is averaged per source (exponential
+(NIS) against the track, computed with the source's nominal covariance (and for a detection left unassigned
+near a confirmed track that the source missed, its NIS to that track, capped at ``exclusion_nis``), is averaged
+per source (exponential
 memory ``nis_memory``). For a consistent source its mean is 2 (the χ²(2) mean); a source that disagrees with the
 tracks, which the other sources hold, has a large NIS: its health is min(1, ``healthy_nis`` / mean NIS) and its
 covariance is divided by max(health, ``health_floor``) (down-weighted). *Fault detection*: a source whose
@@ -59,6 +62,8 @@ class FusionConfig:
     :param healthy_nis: mean NIS up to which a source has full health.
     :param health_floor: lowest weight a source's covariance is divided by.
     :param init_health: a source below this health starts no tracks.
+    :param exclusion_nis: a detection left unassigned whose NIS to a confirmed track is below this (but beyond the
+        gate) starts no track: it counts, capped at this value, as an inconsistency of its source.
     :param freeze_repeats: exact repeats in a row that mark a source frozen.
     :param confirm_sources: sources whose reports carry an identity (AIS: the MMSI): a track they start or update
         is confirmed at once.
@@ -78,6 +83,7 @@ class FusionConfig:
     healthy_nis: float = 4.0
     health_floor: float = 0.01
     init_health: float = 0.3
+    exclusion_nis: float = 100.0
     freeze_repeats: int = 3
     confirm_sources: tuple[str, ...] = ("ais",)
     heartbeat: tuple[tuple[str, float], ...] = (("radar", 2.0), ("camera", 1.0))
@@ -91,7 +97,7 @@ class FusionConfig:
         if not (isinstance(self.confirm_m, int) and isinstance(self.confirm_n, int)
                 and 1 <= self.confirm_m <= self.confirm_n <= 30):
             raise ValueError("FusionConfig.confirm_m, confirm_n must be ints with 1 <= M <= N <= 30")
-        for name in ("delete_after", "accel_std", "init_speed_std", "nis_memory", "healthy_nis", "health_floor",
+        for name in ("delete_after", "accel_std", "init_speed_std", "nis_memory", "healthy_nis", "health_floor", "exclusion_nis",
                      "heartbeat_periods", "confidence_time", "confidence_sigma"):
             check_positive(f"FusionConfig.{name}", getattr(self, name))
         if not (isinstance(self.freeze_repeats, int) and self.freeze_repeats >= 2):
@@ -168,6 +174,7 @@ class TrackFusion:
         self.last_update = np.zeros(0)
         self.truth = np.zeros(0, dtype=np.intp)
         self.length = np.zeros(0)
+        self.length_exact = np.zeros(0, dtype=bool)
         self._last_z: dict[str, dict[int, np.ndarray]] = {}
         self._next_id = 0
         self.sources: dict[str, SourceHealth] = {
@@ -218,7 +225,7 @@ class TrackFusion:
             self._select(keep)
 
     def _select(self, keep: np.ndarray) -> None:
-        for name in ("x", "P", "ids", "hits", "scans", "confirmed", "last_update", "truth", "length"):
+        for name in ("x", "P", "ids", "hits", "scans", "confirmed", "last_update", "truth", "length", "length_exact"):
             setattr(self, name, getattr(self, name)[keep])
 
     def _predict(self, time: float) -> None:
@@ -261,8 +268,21 @@ class TrackFusion:
         rows, cols = linear_sum_assignment(cost) if len(self) else (np.zeros(0, np.intp), np.zeros(0, np.intp))
         ok = cost[rows, cols] < _BIG
         rows, cols = rows[ok], cols[ok]
+        free = np.setdiff1d(np.arange(k), cols, assume_unique=True)
+        # Unassigned detections just beyond the gate of a confirmed track: the source disagrees with the track
+        # (a drift, say); they count as inconsistent and start no duplicate of it.
+        near = np.zeros(free.size, dtype=bool)
+        seen_nis = nis[rows, cols]
+        # Only tracks this source missed: sea clutter next to a track that got its own detection is no disagreement.
+        missed = self.confirmed.copy()
+        missed[rows] = False
+        if free.size and missed.any():
+            closest = nis[missed][:, free].min(axis=0)
+            near = closest < cfg.exclusion_nis
+            seen_nis = np.concatenate((seen_nis, closest[near]))
+        if seen_nis.size:
+            src.mean_nis = (1.0 - cfg.nis_memory) * src.mean_nis + cfg.nis_memory * float(seen_nis.mean())
         if rows.size:
-            src.mean_nis = (1.0 - cfg.nis_memory) * src.mean_nis + cfg.nis_memory * float(nis[rows, cols].mean())
             self._check_freeze(det, src, rows, cols)
             self._kalman(rows, det, cols, weight)
             hit[rows] = True
@@ -270,9 +290,12 @@ class TrackFusion:
                 self.confirmed[rows] = True
             self.last_update[rows] = self.time
             self.truth[rows] = det.truth[cols]
-            known = ~np.isnan(det.length[cols])
+            # AIS static data (a source with velocities) beats a camera's classification.
+            exact = det.velocity is not None
+            known = ~np.isnan(det.length[cols]) & (exact | ~self.length_exact[rows])
             self.length[rows[known]] = det.length[cols][known]
-        free = np.setdiff1d(np.arange(k), cols, assume_unique=True)
+            self.length_exact[rows[known]] |= exact
+        free = free[~near]
         if free.size and self.health(det.source) >= cfg.init_health:
             self._start(det, free)
             if det.source in cfg.confirm_sources:
@@ -335,6 +358,7 @@ class TrackFusion:
         self.last_update = np.concatenate((self.last_update, np.full(m, self.time)))
         self.truth = np.concatenate((self.truth, det.truth[idx]))
         self.length = np.concatenate((self.length, det.length[idx]))
+        self.length_exact = np.concatenate((self.length_exact, np.full(m, det.velocity is not None)))
 
     # ------------------------------------------------------------------ output
     def sigma(self) -> np.ndarray:

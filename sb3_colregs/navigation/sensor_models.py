@@ -246,7 +246,9 @@ class RadarModel(SensorModel):
         noisy_b = bb + sb * rng.standard_normal(rr.size)
         pos = own + np.stack((noisy_r * np.cos(noisy_b), noisy_r * np.sin(noisy_b)), axis=-1)
         truth = np.concatenate((idx, np.full(n_clutter, -1))).astype(np.intp)
-        det = Detections("radar", time, pos, _polar_cov(noisy_r, noisy_b, sr, sb), truth, np.full(truth.size, np.nan))
+        # The covariance the receiver can compute: from the measured range, not the true one.
+        cov = _polar_cov(noisy_r, noisy_b, *self.sigmas(np.abs(noisy_r)))
+        det = Detections("radar", time, pos, cov, truth, np.full(truth.size, np.nan))
         return self._apply_fault(det, time)
 
 
@@ -328,8 +330,9 @@ class CameraModel(SensorModel):
         nb = bb + sb * rng.standard_normal(rr.size)
         pos = own + np.stack((nr * np.cos(nb), nr * np.sin(nb)), axis=-1)
         length = lengths[idx] * (1.0 + cfg.length_frac * rng.standard_normal(idx.size))
-        det = Detections("camera", time, pos, _polar_cov(np.maximum(nr, 0.0), nb, sr, sb), idx.astype(np.intp),
-                         length)
+        nr_abs = np.abs(nr)
+        cov = _polar_cov(nr_abs, nb, np.maximum(cfg.range_frac * nr_abs, cfg.sigma_range_min), sb)
+        det = Detections("camera", time, pos, cov, idx.astype(np.intp), length)
         return self._apply_fault(det, time)
 
 
