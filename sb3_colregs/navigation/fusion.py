@@ -97,8 +97,8 @@ class FusionConfig:
         if not (isinstance(self.confirm_m, int) and isinstance(self.confirm_n, int)
                 and 1 <= self.confirm_m <= self.confirm_n <= 30):
             raise ValueError("FusionConfig.confirm_m, confirm_n must be ints with 1 <= M <= N <= 30")
-        for name in ("delete_after", "accel_std", "init_speed_std", "nis_memory", "healthy_nis", "health_floor", "exclusion_nis",
-                     "heartbeat_periods", "confidence_time", "confidence_sigma"):
+        for name in ("delete_after", "accel_std", "init_speed_std", "nis_memory", "healthy_nis", "health_floor",
+                     "exclusion_nis", "heartbeat_periods", "confidence_time", "confidence_sigma"):
             check_positive(f"FusionConfig.{name}", getattr(self, name))
         if not (isinstance(self.freeze_repeats, int) and self.freeze_repeats >= 2):
             raise ValueError(f"FusionConfig.freeze_repeats must be an int >= 2, got {self.freeze_repeats!r}")
