@@ -45,6 +45,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 
 import sb3_colregs  # noqa: F401  (registers the envs)
 from sb3_colregs.control.factory import KINDS, LEARNED_KINDS, load_controller
+from sb3_colregs.control.fallback import SafetyFallback
 from sb3_colregs.evaluation.aggregate import aggregate, per_case
 from sb3_colregs.evaluation.episode_plot import EpisodePlotter
 from sb3_colregs.evaluation.outputs import print_tables, write_episodes_csv, write_results_json, write_summary_csv
@@ -76,6 +77,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, default=Path("eval_out"), help="output folder")
     p.add_argument("--opt", action="append", default=[], metavar="KEY=VALUE",
                    help="env keyword argument (YAML value), repeatable, e.g. --opt dt=1.0")
+    p.add_argument("--fallback", choices=("colregs", "hold_course"), default=None,
+                   help="wrap every controller in the safety fallback (sb3_colregs.control.fallback): below a sensing "
+                        "health of 0.5 the COLREGs expert (or hold course at half speed) drives; use with "
+                        "--opt observation=fused")
     p.add_argument("--samples", type=int, default=3, help="sample episodes per controller in trajectories.png")
     p.add_argument("--max-steps", type=int, default=100_000, help="per-episode step guard")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -195,6 +200,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         probe.close()
     labels = _labels(kinds, models)
+    if args.fallback is not None:
+        controllers = [SafetyFallback(c, args.fallback) for c in controllers]
+        labels = [f"{label}+fallback" for label in labels]
     for c, label in zip(controllers, labels):
         c.name = label
     jobs = [Job(label, c) for label, c in zip(labels, controllers)]
