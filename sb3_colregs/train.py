@@ -109,6 +109,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="torch threads (default 1: on a 2-core machine shared with the env, more threads are slower; "
                         "0 = torch default)")
     p.add_argument("--env-kwargs", default=None, help='JSON dict passed to gymnasium.make, e.g. \'{"case": 5}\'')
+    p.add_argument("--obs-noise", type=float, default=0.0, metavar="EPS",
+                   help="perturb the training envs' observations by EPS (observation units: 0.05 = 50 m, 0.5 m/s; "
+                        "sb3_colregs.envs.perturbation); 0 = none (default)")
+    p.add_argument("--obs-noise-kind", choices=("gaussian", "uniform", "worst_case"), default="gaussian",
+                   help="gaussian (σ = EPS), uniform (±EPS) or worst_case (bounded sign steps of size EPS)")
     p.add_argument("--progress", action="store_true", help="rich progress bar")
     p.add_argument("-v", "--verbose", type=int, default=1)
     return p
@@ -138,7 +143,8 @@ def parse_args(argv: Sequence[str] | None = None) -> TrainConfig:
         critic_warmup=args.critic_warmup, bc_steps=args.bc_steps, prioritized_replay=not args.no_per,
         learning_starts=args.learning_starts, buffer_size=args.buffer_size, device=args.device,
         threads=args.threads, env_kwargs=env_kwargs, progress=args.progress, verbose=args.verbose,
-        save_replay_buffer=args.save_replay_buffer, resume=args.resume,
+        save_replay_buffer=args.save_replay_buffer, resume=args.resume, obs_noise=args.obs_noise,
+        obs_noise_kind=args.obs_noise_kind,
     )
     if args.resume is not None:
         values = _resumed_values(p, argv, values)

@@ -21,6 +21,7 @@ from typing import Any
 import gymnasium as gym
 
 import sb3_colregs  # registers the Colregs* envs the registry check looks for
+from sb3_colregs.envs.perturbation import NOISE_KINDS
 from sb3_colregs.training.hyperparams import default_hyperparams_path, load_hyperparams
 
 __all__ = ["ALGOS", "CURRICULUM_ENVS", "DEMO_CONTROLLERS", "ENCODERS", "RESUME_FREE_FIELDS", "VEC_ENVS", "TrainConfig",
@@ -135,6 +136,11 @@ class TrainConfig:
         step counter, schedules, replay buffer, curriculum phase and env episodes go on where they were, and
         ``learn`` trains ``n_timesteps`` minus the steps done. Every field but :data:`RESUME_FREE_FIELDS` must
         equal the resumed run's (:func:`sb3_colregs.training.resume.resume_config` builds such a config).
+    :param obs_noise: ε of the training envs' observation perturbation
+        (:class:`~sb3_colregs.envs.perturbation.ObservationNoise`, observation units: 0.05 = 50 m, 0.5 m/s); 0 (the
+        default): none. The evaluation envs are never perturbed.
+    :param obs_noise_kind: ``"gaussian"``, ``"uniform"`` or ``"worst_case"`` (bounded random signs: no model is at
+        hand inside the env workers; :func:`sb3_colregs.training.adversary.critic_gradient` gives the FGSM one).
     :raises TrainConfigError: (a ``ValueError``) naming the first field whose rule does not hold.
     """
 
@@ -169,6 +175,8 @@ class TrainConfig:
     verbose: int = 1
     save_replay_buffer: bool = False
     resume: Path | None = None
+    obs_noise: float = 0.0
+    obs_noise_kind: str = "gaussian"
 
     def __post_init__(self) -> None:
         # Paths may come as strings; frozen, so normalise through object.__setattr__.
@@ -245,6 +253,12 @@ class TrainConfig:
                                    "only")
         if self.demo_episodes < 0:
             raise TrainConfigError("demo_episodes", "{demo_episodes} must be >= 0")
+        if not (_is_finite_number(self.obs_noise) and self.obs_noise >= 0):
+            raise TrainConfigError("obs_noise", "{obs_noise} must be a finite number >= 0, got {value!r}",
+                                   value=self.obs_noise)
+        if self.obs_noise_kind not in NOISE_KINDS:
+            raise TrainConfigError("obs_noise_kind", "{obs_noise_kind} must be one of {kinds}, got {value!r}",
+                                   kinds=list(NOISE_KINDS), value=self.obs_noise_kind)
         if self.demo_controller != "route" and not self.demo_episodes:
             raise TrainConfigError("demo_controller", "{demo_controller} {value!r} needs {demo_episodes}",
                                    value=self.demo_controller)

@@ -133,8 +133,9 @@ def train(config: TrainConfig, *, command: str | None = None) -> TrainResult:
         try:
             # Resumable envs record their episodes (for a bundle) and can replay one (for a resume); their
             # SubprocVecEnv workers leave Ctrl-C to this process, which stops at a consistent point.
+            noise = (config.obs_noise, config.obs_noise_kind) if config.obs_noise > 0 else None
             env = build_vec_env(config.env_id, resolved.n_envs, config.seed, env_kwargs, str(run_dir / "monitor"),
-                                flatten, config.vec_env, resumable=True)
+                                flatten, config.vec_env, resumable=True, obs_noise=noise)
             to_close.append(env)
             eval_env = build_vec_env(config.env_id, 1, config.seed + EVAL_SEED_OFFSET, env_kwargs, None, flatten,
                                      "dummy", resumable=True)

@@ -147,7 +147,7 @@ def _ignore_signals() -> None:
 
 def make_env(
     env_id: str, rank: int, seed: int, env_kwargs: dict[str, Any], monitor_dir: str | None, flatten: bool,
-    resumable: bool = False, in_worker: bool = False,
+    resumable: bool = False, in_worker: bool = False, obs_noise: tuple[float, str] | None = None,
 ) -> gym.Env:
     """Create one (optionally flattened, monitored) env; module level so SubprocVecEnv workers can pickle it.
 
@@ -159,6 +159,8 @@ def make_env(
     :param flatten: wrap with ``FlattenObservation`` (plain-SAC baseline).
     :param resumable: wrap the monitored env in :class:`EpisodeLog`.
     :param in_worker: this call runs in a SubprocVecEnv worker; with ``resumable`` it ignores SIGINT and SIGTERM.
+    :param obs_noise: (ε, kind) of an :class:`~sb3_colregs.envs.perturbation.ObservationNoise` put around the env
+        (before flattening), or None.
     :return: the Monitor-wrapped (and, if resumable, episode-logged) env, already reset once.
     """
     from stable_baselines3.common.monitor import Monitor
@@ -166,6 +168,10 @@ def make_env(
     if resumable and in_worker:
         _ignore_signals()
     env: gym.Env = gym.make(env_id, **env_kwargs)
+    if obs_noise is not None and obs_noise[0] > 0:
+        from sb3_colregs.envs.perturbation import ObservationNoise
+
+        env = ObservationNoise(env, obs_noise[0], obs_noise[1])
     if flatten:
         env = gym.wrappers.FlattenObservation(env)
     filename = os.path.join(monitor_dir, str(rank)) if monitor_dir else None
@@ -185,6 +191,7 @@ def build_vec_env(
     flatten: bool,
     vec_env: str = "auto",
     resumable: bool = False,
+    obs_noise: tuple[float, str] | None = None,
 ) -> Any:
     """A VecEnv of ``n_envs`` envs made by :func:`make_env`, env ``i`` seeded ``seed + i``.
 
@@ -196,13 +203,14 @@ def build_vec_env(
     :param flatten: wrap each env with ``FlattenObservation`` (plain-SAC baseline).
     :param vec_env: ``"dummy"``, ``"subproc"`` or ``"auto"`` (SubprocVecEnv for more than one env).
     :param resumable: :class:`EpisodeLog`-wrapped envs (module docstring).
+    :param obs_noise: (ε, kind) of the observation perturbation of every env (:func:`make_env`), or None.
     :return: the ``DummyVecEnv`` or ``SubprocVecEnv``.
     """
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     use_subproc = vec_env == "subproc" or (vec_env == "auto" and n_envs > 1)
     fns = [functools.partial(make_env, env_id, i, seed + i, env_kwargs, monitor_dir, flatten, resumable,
-                             use_subproc) for i in range(n_envs)]
+                             use_subproc, obs_noise) for i in range(n_envs)]
     venv = SubprocVecEnv(fns) if use_subproc else DummyVecEnv(fns)
     venv.seed(seed)
     return venv
