@@ -1,12 +1,13 @@
 """Benchmark of the full ``env.step`` (world, coordinator, EKF radar fixes, reward, observation window, metrics).
 
     python benchmarks/bench_env.py [--steps 2000] [--repeats 5] [--warmup 200] [--case crossing random20]
-        [--backend numba python]
+        [--backend numba python] [--opt observation=fused --opt sea_state=2 ...]
 
 Cases: ``crossing`` is ``gymnasium.make("ColregsCrossing-v0")`` (5 vessels, max_vessels 8);
 ``random20`` is ``gymnasium.make("ColregsNav-v0", scenario="random", scenario_kwargs={"n_targets": 19},
 max_vessels=21)`` (20 vessels, all observed). The env is used as ``gymnasium.make`` returns it (with its
-default wrappers, as SB3 sees it) unless ``--unwrapped``.
+default wrappers, as SB3 sees it) unless ``--unwrapped``. ``--opt KEY=VALUE`` (YAML value, repeatable) adds
+``gymnasium.make`` keyword arguments to every case, e.g. ``--opt observation=fused`` for the fused observation.
 
 The actions come from a line-of-sight heading controller on the env's guidance (rudder ∝ heading error)
 plus uniform noise from a fixed-seed ``numpy.random.Generator`` (``--noise``), so that episodes last and
@@ -28,6 +29,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+import yaml
 
 import sb3_colregs  # noqa: F401  (registers the envs)
 from sb3_colregs.planning import dstar_lite
@@ -48,11 +50,11 @@ def _action(env: gym.Env, rng: np.random.Generator, controller: str, noise: floa
     return np.clip(a, -1.0, 1.0).astype(np.float32)
 
 
-def bench(case: str, steps: int, repeats: int, warmup: int, controller: str, noise: float, unwrapped: bool
-          ) -> tuple[list[float], list[float], int, list[float], int]:
+def bench(case: str, steps: int, repeats: int, warmup: int, controller: str, noise: float, unwrapped: bool,
+          opts: dict[str, Any] | None = None) -> tuple[list[float], list[float], int, list[float], int]:
     """Steps/s per repeat, every reset time (s), the number of episodes that ended during timing, steps/s per
     repeat without the steps that replanned the global route, and the number of those steps."""
-    kwargs = dict(CASES[case])
+    kwargs = {**CASES[case], **(opts or {})}
     env_id = kwargs.pop("id")
     rates: list[float] = []
     resets: list[float] = []
@@ -103,7 +105,15 @@ def main() -> None:
     p.add_argument("--unwrapped", action="store_true", help="time env.unwrapped.step (no gymnasium wrappers)")
     p.add_argument("--backend", nargs="+", choices=dstar_lite.BACKENDS, default=["auto"],
                    help="D* Lite backend(s) of the coordinator's planner, measured one after the other")
+    p.add_argument("--opt", action="append", default=[], metavar="KEY=VALUE",
+                   help="gymnasium.make keyword argument (YAML value), repeatable, e.g. --opt observation=fused")
     args = p.parse_args()
+    args.opts = {}
+    for item in args.opt:
+        if "=" not in item:
+            p.error(f"--opt expects KEY=VALUE, got {item!r}")
+        k, v = item.split("=", 1)
+        args.opts[k.strip()] = yaml.safe_load(v)
     for backend in args.backend:
         dstar_lite.set_default_backend(backend)
         # Compile (or load the cached) numba kernels before timing anything, resets included.
@@ -115,10 +125,11 @@ def main() -> None:
 
 def run_cases(args: argparse.Namespace, backend: str) -> None:
     print(f"env.step, {args.steps} steps x {args.repeats} repeats after {args.warmup} warm-up steps, "
-          f"controller={args.controller}{' (unwrapped)' if args.unwrapped else ''}, D* Lite backend {backend}")
+          f"controller={args.controller}{' (unwrapped)' if args.unwrapped else ''}, D* Lite backend {backend}"
+          f"{', options ' + str(args.opts) if args.opts else ''}")
     for case in args.case:
         rates, resets, episodes, calm, replans = bench(case, args.steps, args.repeats, args.warmup, args.controller,
-                                                       args.noise, args.unwrapped)
+                                                       args.noise, args.unwrapped, args.opts)
         med = statistics.median(rates)
         print(f"  {case:10s} {med:8.0f} steps/s (min {min(rates):6.0f})  {1e6 / med:7.1f} µs/step   "
               f"reset {1e3 * statistics.median(resets):7.1f} ms (median of {len(resets)}), "

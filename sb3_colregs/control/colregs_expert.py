@@ -131,6 +131,7 @@ class ColregsExpert(ClassicalController):
             self._attach(world, env_stack, own=False)
             return
         base = u.config.navigation() if hasattr(u.config, "navigation") else NavigationConfig()
+        base = replace(base, sensing=None)  # the expert reads the world, not the env's fused tracks
         self.start(world, self.cruise_speed, float(u.dt), navigation=base)
 
     def start(self, world: Any, cruise_speed: float, dt: float = 1.0, navigation: NavigationConfig | None = None

@@ -268,7 +268,9 @@ class TrackFusion:
         rows, cols = linear_sum_assignment(cost) if len(self) else (np.zeros(0, np.intp), np.zeros(0, np.intp))
         ok = cost[rows, cols] < _BIG
         rows, cols = rows[ok], cols[ok]
-        free = np.setdiff1d(np.arange(k), cols, assume_unique=True)
+        taken = np.zeros(k, dtype=bool)
+        taken[cols] = True
+        free = np.flatnonzero(~taken)
         # Unassigned detections just beyond the gate of a confirmed track: the source disagrees with the track
         # (a drift, say); they count as inconsistent and start no duplicate of it.
         near = np.zeros(free.size, dtype=bool)

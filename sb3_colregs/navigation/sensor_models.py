@@ -49,6 +49,10 @@ __all__ = [
 #: Kinds of :meth:`SensorModel.inject`.
 FAULTS: tuple[str, ...] = ("freeze", "drift", "loss")
 _KNOT = 1852.0 / 3600.0
+# Shared read-only empty outputs.
+_EMPTY2, _EMPTY22, _EMPTY_I, _EMPTY1 = np.zeros((0, 2)), np.zeros((0, 2, 2)), np.zeros(0, np.intp), np.zeros(0)
+for _a in (_EMPTY2, _EMPTY22, _EMPTY_I, _EMPTY1):
+    _a.setflags(write=False)
 
 
 @dataclass(frozen=True, eq=False)
@@ -321,8 +325,10 @@ class CameraModel(SensorModel):
         r = np.hypot(d[:, 0], d[:, 1])
         b = np.arctan2(d[:, 1], d[:, 0])
         off = (b - heading + math.pi) % (2.0 * math.pi) - math.pi
-        visible = (r <= cfg.max_range) & (np.abs(off) <= cfg.half_fov)
-        idx = np.flatnonzero(visible & (rng.random(r.size) < self._pd))
+        vis = np.flatnonzero((r <= cfg.max_range) & (np.abs(off) <= cfg.half_fov))
+        if vis.size == 0:  # nothing in view: an empty frame (the heartbeat), no draws
+            return self._apply_fault(Detections("camera", time, _EMPTY2, _EMPTY22, _EMPTY_I, _EMPTY1), time)
+        idx = vis[rng.random(vis.size) < self._pd]
         rr, bb = r[idx], b[idx]
         sr = np.maximum(cfg.range_frac * rr, cfg.sigma_range_min)
         sb = np.full(rr.size, cfg.sigma_bearing)
