@@ -129,3 +129,17 @@ def test_shipped_checkpoint_drives_the_fused_env() -> None:
     # The model reads the ground-truth keys only: the same action as on the observation without "confidence".
     plain = {k: v for k, v in obs.items() if k != "confidence"}
     np.testing.assert_array_equal(ctrl.act(env, obs), ctrl.model.predict(plain, deterministic=True)[0])
+
+
+def test_packet_loss_and_latency_reach_the_ais_channel() -> None:
+    env = gym.make("ColregsCrossing-v0", observation="fused", packet_loss=0.2, latency_s=0.2)
+    env.reset(seed=6)
+    ch = env.unwrapped.navigation.sensing.ais.channel
+    delays = []
+    for _ in range(150):
+        env.step(ACTION)
+        delays += [m.delivered - m.sent for m in ch.receive(1e9)]  # drain: what the next step would read
+    # Binomial tolerance on the empirical loss rate (Bernoulli channel).
+    n = ch.sent
+    assert n > 40 and abs(ch.lost / n - 0.2) < 4 * (0.2 * 0.8 / n) ** 0.5
+    np.testing.assert_allclose(delays, 0.2)
