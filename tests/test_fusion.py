@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from sb3_colregs.navigation.fusion import FusionConfig, TrackFusion
 from sb3_colregs.navigation.sensor_models import AISModel, CameraModel, Detections, RadarModel
@@ -139,3 +141,31 @@ def test_sea_clutter_starts_no_confirmed_track() -> None:
         n_tentative = max(n_tentative, len(f))
         assert not f.confirmed.any()
     assert n_tentative > 0  # the clutter was there and was rejected by M-of-N
+
+
+@settings(max_examples=40, derandomize=True, deadline=None)
+@given(st.floats(-500, 500), st.floats(-500, 500), st.floats(1.0, 1e4), st.floats(1.0, 1e4), st.floats(-0.99, 0.99))
+def test_closed_form_mahalanobis_equals_a_linear_solve(y0: float, y1: float, a: float, d: float, rho: float) -> None:
+    from sb3_colregs.navigation.fusion import _mahalanobis
+
+    b = rho * math.sqrt(a * d)
+    s = np.array([[a, b], [b, d]])
+    y = np.array([y0, y1])
+    assert _mahalanobis(y[None], s[None])[0] == pytest.approx(float(y @ np.linalg.solve(s, y)), rel=1e-9, abs=1e-12)
+
+
+@settings(max_examples=30, derandomize=True, deadline=None)
+@given(st.floats(0.01, 0.6), st.floats(1.0, 20.0))
+def test_gilbert_elliott_transitions_give_the_configured_rate_and_burst(loss: float, burst: float) -> None:
+    from sb3_colregs.navigation.channel import ChannelConfig
+
+    p_max = 1.0 / burst * loss / (1 - loss)
+    if p_max > 1:
+        return
+    p, r = ChannelConfig(loss=loss, loss_model="gilbert_elliott", burst_length=burst).transitions
+    # Stationary distribution of the two-state chain by an eigenvector solve (independent of the closed form).
+    t = np.array([[1 - p, p], [r, 1 - r]])
+    w, v = np.linalg.eig(t.T)
+    pi = np.real(v[:, np.argmin(np.abs(w - 1))])
+    pi /= pi.sum()
+    assert pi[1] == pytest.approx(loss, rel=1e-9) and 1 / r == pytest.approx(burst)
