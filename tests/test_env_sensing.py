@@ -143,3 +143,12 @@ def test_packet_loss_and_latency_reach_the_ais_channel() -> None:
     n = ch.sent
     assert n > 40 and abs(ch.lost / n - 0.2) < 4 * (0.2 * 0.8 / n) ** 0.5
     np.testing.assert_allclose(delays, 0.2)
+
+
+def test_sea_state_scales_the_ekf_radar_noise() -> None:
+    from sb3_colregs.envs.nav import NavConfig
+
+    assert NavConfig().navigation().radar_std == 8.0
+    assert NavConfig(sea_state=3).navigation().radar_std == pytest.approx(8.0 * 1.5)
+    cfg = NavConfig()
+    assert NavConfig(sea_state=2).world_config().sea_state == 2 and cfg.world_config() is cfg.world

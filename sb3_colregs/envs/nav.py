@@ -24,6 +24,7 @@ from sb3_colregs.envs.reward import (
 from sb3_colregs.envs.rule_reward import VerdictLedger, shaping
 from sb3_colregs.navigation import COORDINATIONS, NavigationConfig, NavigationStack, SensingConfig
 from sb3_colregs.navigation.channel import LOSS_MODELS
+from sb3_colregs.navigation.sensor_models import RadarConfig
 from sb3_colregs.planning.coordinator import Coordinator, CoordinatorConfig, Guidance, UnreachableGoalError
 from sb3_colregs.scenarios import GENERATORS, generate
 from sb3_colregs.world.spec import ScenarioSpec
@@ -69,8 +70,8 @@ class NavConfig:
         ``"fused"`` (the vessel nodes from the confirmed tracks of the radar/camera/AIS fusion,
         :mod:`sb3_colregs.navigation.sensing`, with an extra ``confidence`` key).
     :param sea_state: Douglas sea state 0–3: wave-induced yaw and surge of every vessel
-        (:mod:`sb3_colregs.world.waves`) and, with ``observation="fused"``, the sensors' noise, detection and
-        clutter; 0 (the default) is today's calm world.
+        (:mod:`sb3_colregs.world.waves`), the noise of the EKF's radar fixes (× 1, 1.1, 1.25, 1.5) and, with
+        ``observation="fused"``, the sensors' noise, detection and clutter; 0 (the default) is today's calm world.
     :param latency_s: s of AIS (and team message) latency, finer than ``dt`` (fused observation only).
     :param packet_loss: fraction of AIS messages lost, in [0, 1) (fused observation only).
     :param packet_loss_model: ``"bernoulli"`` or ``"gilbert_elliott"`` (bursty, :mod:`sb3_colregs.navigation.channel`).
@@ -160,7 +161,9 @@ class NavConfig:
         """
         r_colregs = self.world.colregs.r_colregs
         return NavigationConfig(
-            dt=self.dt, radar_period=self.radar_period, radar_std=self.radar_std,
+            # The EKF's radar fixes get the sea state's noise factor too (1 in calm water: unchanged).
+            dt=self.dt, radar_period=self.radar_period,
+            radar_std=self.radar_std * RadarConfig().noise_scale[self.sea_state],
             radar_range=min(self.sensor_range, 1.2 * r_colregs), risk_replan_time=self.risk_replan_time,
             risk_dcpa=self.reward.d_safe, r_colregs=r_colregs, prediction_horizon=self.prediction_horizon,
             current_aware_planning=self.current_aware_planning, coordination=self.coordination,
