@@ -140,3 +140,16 @@ def test_faults_freeze_drift_and_loss() -> None:
     assert radar.sweep(16.0, OWN, tgt, rng) is None
     with pytest.raises(ValueError, match="fault kind"):
         radar.inject("smoke")
+
+
+def test_ais_keeps_the_newest_report_per_vessel() -> None:
+    # Latency 25 s > the 10 s interval: several reports of one vessel arrive together; only the newest is used.
+    cfg = AISConfig(sigma_position=1e-6, sigma_velocity=1e-6, channel=ChannelConfig(latency=25.0))
+    ais, rng = AISModel(cfg), np.random.default_rng(0)
+    v = np.array([[3.0, 0.0]])
+    got = None
+    for k in range(0, 61, 30):  # steps 30 s apart: three reports are in flight at each
+        det = ais.receive(float(k), np.array([[0.0, 0.0]]) + v * k, v, np.array([3.0]), np.zeros(1), np.ones(1), rng)
+        got = det if det is not None else got
+    assert got is not None and got.truth.tolist() == [0]
+    np.testing.assert_allclose(got.position, [[180.0, 0.0]], atol=1e-3)  # extrapolated to now all the same

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -425,6 +426,13 @@ class AISModel(SensorModel):
         msgs = self.channel.receive(time)
         if not msgs:
             return self._apply_fault(None, time)
+        if len(msgs) > 1:  # a receiver keeps the newest report per vessel (MMSI)
+            newest: dict[int, Any] = {}
+            for msg in msgs:
+                j = msg.payload[0]
+                if j not in newest or msg.sent > newest[j].sent:
+                    newest[j] = msg
+            msgs = list(newest.values())
         k = len(msgs)
         age = np.array([time - msg.sent for msg in msgs])
         truth = np.array([msg.payload[0] for msg in msgs], dtype=np.intp)
