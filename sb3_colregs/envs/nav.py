@@ -196,7 +196,9 @@ class ColregsNavEnv(gym.Env):
     ``Dict`` with a window of k frames (oldest first; at reset k copies of the first frame):
     ``nodes`` (k, N_max, 10), ``mask`` (k, N_max), ``rules`` (k, N_max, 6), ``ego`` (k, F_ego), float32 — see
     :mod:`sb3_colregs.envs.observation` and :mod:`sb3_colregs.envs.graph_features`. Pairwise edge features are
-    derived from the nodes (:func:`~sb3_colregs.envs.graph_features.edge_features`).
+    derived from the nodes (:func:`~sb3_colregs.envs.graph_features.edge_features`). With ``observation="fused"``
+    the target nodes come from the confirmed tracks of the radar/camera/AIS fusion instead of the true states, and
+    a fifth key ``confidence`` (k, N_max) holds each node's track confidence (own ship 1, padding 0).
 
     ## Rewards
 
@@ -227,7 +229,11 @@ class ColregsNavEnv(gym.Env):
     ``scenario_kwargs`` go to the generator; ``case`` (1–22) selects an Imazu problem (random per episode
     when omitted); ``config`` is a :class:`NavConfig` and keyword overrides replace its fields.
     ``ColregsStatic-v0``, ``ColregsDynamic-v0``, ``ColregsCrossing-v0`` and ``ColregsImazu-v0`` preset
-    ``scenario``.
+    ``scenario``. The sensing options ``observation`` (``"ground_truth"`` / ``"fused"``), ``sea_state`` (0–3),
+    ``latency_s``, ``packet_loss``, ``packet_loss_model`` and ``burst_length`` are :class:`NavConfig` fields like
+    the others; their defaults are the calm, ground-truth env. With ``observation="fused"`` every ``info`` has
+    ``info["sensing"]`` (health, per-source health, lowest track confidence, number of tracks) and
+    :meth:`sensing_health` gives the health the safety fallback reads.
 
     ## Version History
 
