@@ -23,7 +23,7 @@ per source (exponential
 memory ``nis_memory``). For a consistent source its mean is 2 (the χ²(2) mean); a source that disagrees with the
 tracks, which the other sources hold, has a large NIS: its health is min(1, ``healthy_nis`` / mean NIS) and its
 covariance is divided by max(health, ``health_floor``) (down-weighted). *Fault detection*: a source whose
-assigned detections repeat exactly ``freeze_repeats`` times in a row is frozen (health 0 until its output changes
+output repeats exactly ``freeze_repeats`` times in a row is frozen (health 0 until its output changes
 again); a source with a heartbeat (radar, camera: ``heartbeat``) that has not reported for ``heartbeat_periods``
 of its periods is lost (health 0). A drifting source shows as a growing NIS.
 
@@ -159,6 +159,8 @@ class TrackFusion:
         if not isinstance(self.config, FusionConfig):
             raise ValueError(f"config must be a FusionConfig, got {type(self.config).__name__}")
         self._gate = float(chi2.ppf(self.config.gate, 2))
+        self._dt = -1.0
+        self._popcount = np.array([bin(i).count("1") for i in range(1 << self.config.confirm_n)], dtype=np.int64)
         self._window = (1 << self.config.confirm_n) - 1
         self.reset()
 
@@ -175,7 +177,7 @@ class TrackFusion:
         self.truth = np.zeros(0, dtype=np.intp)
         self.length = np.zeros(0)
         self.length_exact = np.zeros(0, dtype=bool)
-        self._last_z: dict[str, dict[int, np.ndarray]] = {}
+        self._last_z: dict[str, np.ndarray] = {}
         self._next_id = 0
         self.sources: dict[str, SourceHealth] = {
             name: SourceHealth(last_report=self.time, period=p) for name, p in self.config.heartbeat
@@ -217,7 +219,7 @@ class TrackFusion:
         self.hits = ((self.hits << 1) | hit) & self._window
         self.scans += 1
         cfg = self.config
-        ones = np.array([bin(int(h)).count("1") for h in self.hits.tolist()], dtype=np.int64)
+        ones = self._popcount[self.hits]
         self.confirmed |= ones >= cfg.confirm_m
         keep = np.where(self.confirmed, self.time - self.last_update <= cfg.delete_after + 1e-9,
                         self.scans < cfg.confirm_n)
@@ -235,15 +237,17 @@ class TrackFusion:
         self.time = time
         if dt <= 0.0 or not len(self):
             return
-        q = self.config.accel_std ** 2
-        f = np.eye(4)
-        f[0, 2] = f[1, 3] = dt
-        qm = np.zeros((4, 4))
-        qm[0, 0] = qm[1, 1] = q * dt**3 / 3.0
-        qm[2, 2] = qm[3, 3] = q * dt
-        qm[0, 2] = qm[2, 0] = qm[1, 3] = qm[3, 1] = q * dt**2 / 2.0
-        self.x = self.x @ f.T
-        self.P = f @ self.P @ f.T + qm
+        if dt != self._dt:  # the decision period is constant: build F and Q once
+            q = self.config.accel_std ** 2
+            f = np.eye(4)
+            f[0, 2] = f[1, 3] = dt
+            qm = np.zeros((4, 4))
+            qm[0, 0] = qm[1, 1] = q * dt**3 / 3.0
+            qm[2, 2] = qm[3, 3] = q * dt
+            qm[0, 2] = qm[2, 0] = qm[1, 3] = qm[3, 1] = q * dt**2 / 2.0
+            self._dt, self._f, self._ft, self._q = dt, f, f.T.copy(), qm
+        self.x = self.x @ self._ft
+        self.P = self._f @ self.P @ self._ft + self._q
 
     def _update(self, det: Detections, hit: np.ndarray) -> np.ndarray:
         cfg = self.config
@@ -252,6 +256,7 @@ class TrackFusion:
         k = len(det)
         if k == 0:
             return hit
+        self._check_freeze(det, src)
         health = self.health(det.source)
         weight = max(health, cfg.health_floor)
         z = det.position
@@ -285,7 +290,6 @@ class TrackFusion:
         if seen_nis.size:
             src.mean_nis = (1.0 - cfg.nis_memory) * src.mean_nis + cfg.nis_memory * float(seen_nis.mean())
         if rows.size:
-            self._check_freeze(det, src, rows, cols)
             self._kalman(rows, det, cols, weight)
             hit[rows] = True
             if det.source in cfg.confirm_sources:
@@ -305,36 +309,33 @@ class TrackFusion:
             hit = np.concatenate((hit, np.ones(free.size, dtype=bool)))
         return hit
 
-    def _check_freeze(self, det: Detections, src: SourceHealth, rows: np.ndarray, cols: np.ndarray) -> None:
-        last = self._last_z.setdefault(det.source, {})
-        fresh: dict[int, np.ndarray] = {}
-        repeated = True
-        for r, c in zip(rows.tolist(), cols.tolist()):
-            tid = int(self.ids[r])
-            zc = det.position[c]
-            prev = last.get(tid)
-            repeated &= prev is not None and bool(np.array_equal(prev, zc))
-            fresh[tid] = zc.copy()
-        src.repeats = src.repeats + 1 if repeated else 0
-        self._last_z[det.source] = fresh
+    def _check_freeze(self, det: Detections, src: SourceHealth) -> None:
+        """A source whose whole output repeats exactly is stuck (a healthy noisy sensor never repeats a fix)."""
+        last = self._last_z.get(det.source)
+        src.repeats = src.repeats + 1 if last is not None and np.array_equal(last, det.position) else 0
+        self._last_z[det.source] = det.position
 
     def _kalman(self, rows: np.ndarray, det: Detections, cols: np.ndarray, weight: float) -> None:
         x, p = self.x[rows], self.P[rows]
-        n = rows.size
-        if det.velocity is not None:
-            z = np.concatenate((det.position[cols], det.velocity[cols]), axis=1)
+        if det.velocity is not None:  # position and velocity (AIS): a 4 × 4 innovation covariance
+            n = rows.size
+            y = np.concatenate((det.position[cols], det.velocity[cols]), axis=1) - x
             r = np.zeros((n, 4, 4))
             r[:, :2, :2] = det.cov[cols]
             r[:, 2, 2] = r[:, 3, 3] = det.vel_var[cols] if det.vel_var is not None else 0.01
-            y = z - x
-            s = p + r / weight
-            gain = p @ np.linalg.inv(s)
-        else:
+            gain = p @ np.linalg.inv(p + r / weight)
+            ph = p
+        else:  # position only: the 2 × 2 inverse in closed form
             y = det.position[cols] - x[:, :2]
             s = p[:, :2, :2] + det.cov[cols] / weight
-            gain = p[:, :, :2] @ np.linalg.inv(s)
-        self.x[rows] = x + np.einsum("nij,nj->ni", gain, y)
-        pn = p - gain @ s @ np.swapaxes(gain, 1, 2)
+            a, b, c, d = s[:, 0, 0], s[:, 0, 1], s[:, 1, 0], s[:, 1, 1]
+            inv = np.empty_like(s)
+            det_s = a * d - b * c
+            inv[:, 0, 0], inv[:, 0, 1], inv[:, 1, 0], inv[:, 1, 1] = d / det_s, -b / det_s, -c / det_s, a / det_s
+            gain = p[:, :, :2] @ inv
+            ph = p[:, :2, :]
+        self.x[rows] = x + (gain @ y[:, :, None])[:, :, 0]
+        pn = p - gain @ ph  # (I − K H) P
         self.P[rows] = 0.5 * (pn + np.swapaxes(pn, 1, 2))
 
     def _start(self, det: Detections, idx: np.ndarray) -> None:
