@@ -412,18 +412,22 @@ class AISModel(SensorModel):
         """
         cfg = self.config
         m = sog.size
-        interval = report_interval(sog, np.abs(yaw_rate) > cfg.turn_rate)
-        if self._due is None or self._due.size != m:
+        first = self._due is None or self._due.size != m
+        ready = np.zeros(0, dtype=np.intp) if first else np.flatnonzero(self._due <= time + 1e-9)
+        if first or ready.size:  # the intervals are needed only when some report is due
+            interval = report_interval(sog, np.abs(yaw_rate) > cfg.turn_rate)
+        if first:
             self._due = time + interval * rng.random(m)  # random phase of the first report
+            ready = np.flatnonzero(self._due <= time + 1e-9)
         due = self._due
-        for j in np.flatnonzero(due <= time + 1e-9).tolist():
+        for j in ready.tolist():
             t_send = float(due[j])
             # The state at the send time: back along the present velocity (the step is short, motion ~straight).
             pos = rel_pos[j] - rel_vel[j] * (time - t_send) + cfg.sigma_position * rng.standard_normal(2)
             vel = rel_vel[j] + cfg.sigma_velocity * rng.standard_normal(2)
             self.channel.send(t_send, (j, pos, vel, float(lengths[j])), rng)
             due[j] = t_send + float(interval[j])
-        msgs = self.channel.receive(time)
+        msgs = self.channel.receive(time) if len(self.channel) else []
         if not msgs:
             return self._apply_fault(None, time)
         if len(msgs) > 1:  # a receiver keeps the newest report per vessel (MMSI)
