@@ -152,3 +152,12 @@ def test_sea_state_scales_the_ekf_radar_noise() -> None:
     assert NavConfig(sea_state=3).navigation().radar_std == pytest.approx(8.0 * 1.5)
     cfg = NavConfig()
     assert NavConfig(sea_state=2).world_config().sea_state == 2 and cfg.world_config() is cfg.world
+
+
+def test_no_traffic_keeps_the_sensors_healthy() -> None:
+    env = gym.make("ColregsStatic-v0", observation="fused", sea_state=1)
+    env.reset(seed=0)
+    assert env.unwrapped.world.n_targets == 0
+    for _ in range(15):
+        _, _, term, trunc, info = env.step(ACTION)
+    assert info["sensing"]["sources"]["radar"] == 1.0 and env.unwrapped.sensing_health() == 1.0

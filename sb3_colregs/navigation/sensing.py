@@ -101,16 +101,18 @@ class SensorSuite:
         fleet = world.fleet
         own = fleet.position[ship]
         dets: list[Detections] = []
+        lengths = np.asarray(world.lengths)[rel.rows]
+        pos = np.asarray(rel.position, dtype=np.float64).reshape(-1, 2)
+        # Radar and camera report even with nothing around: their silence is what marks them lost.
+        if self.radar is not None:
+            d = self.radar.sweep(t, own, pos, rng)
+            if d is not None:
+                dets.append(d)
+        if self.camera is not None:
+            d = self.camera.frame(t, own, float(fleet.heading[ship]), pos, lengths, rng)
+            if d is not None:
+                dets.append(d)
         if rel.rows.size:
-            lengths = np.asarray(world.lengths)[rel.rows]
-            if self.radar is not None:
-                d = self.radar.sweep(t, own, rel.position, rng)
-                if d is not None:
-                    dets.append(d)
-            if self.camera is not None:
-                d = self.camera.frame(t, own, float(fleet.heading[ship]), rel.position, lengths, rng)
-                if d is not None:
-                    dets.append(d)
             if self.ais is not None:
                 v = rel.velocity
                 d = self.ais.receive(t, rel.position, v, np.hypot(v[:, 0], v[:, 1]), fleet.yaw_rate[rel.rows],
