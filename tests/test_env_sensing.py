@@ -159,5 +159,5 @@ def test_no_traffic_keeps_the_sensors_healthy() -> None:
     env.reset(seed=0)
     assert env.unwrapped.world.n_targets == 0
     for _ in range(15):
-        _, _, term, trunc, info = env.step(ACTION)
+        info = env.step(ACTION)[-1]
     assert info["sensing"]["sources"]["radar"] == 1.0 and env.unwrapped.sensing_health() == 1.0
