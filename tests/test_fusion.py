@@ -37,12 +37,33 @@ def test_kalman_update_matches_the_hand_computation() -> None:
 
 def test_association_is_the_optimal_assignment_not_the_greedy_one() -> None:
     f = TrackFusion(FusionConfig(heartbeat=(), accel_std=1e-6, init_speed_std=1e-3))
-    f.step(0.0, [_det("s", 0.0, [[0.0, 0.0], [0.0, 10.0]], 100.0, truth=[1, 2])])
+    # Two precise tracks (σ 1 m) 10 m apart: distinct vessels, not merged.
+    f.step(0.0, [_det("s", 0.0, [[0.0, 0.0], [0.0, 10.0]], 1.0, truth=[1, 2])])
     # Greedy (track A first) would give A the nearest detection d1 at 6 m and leave B the far d2 (19 m):
     # 36 + 361 = 397 against 81 + 16 = 97 for A–d2, B–d1.
     f.step(1.0, [_det("s", 1.0, [[0.0, 6.0], [0.0, -9.0]], 100.0, truth=[10, 20])])
     assert f.truth.tolist() == [20, 10]
     assert len(f) == 2  # both assigned, nothing started
+
+
+def test_duplicate_tracks_of_one_vessel_are_merged() -> None:
+    f = TrackFusion(FusionConfig(heartbeat=(), confirm_m=1, confirm_n=1, accel_std=1e-3, init_speed_std=1.0))
+    # Far apart (1 km, χ² ≫ 13.3): two vessels, two tracks.
+    f.step(0.0, [_det("a", 0.0, [[0.0, 0.0]], 400.0, truth=[5]), _det("b", 0.0, [[1000.0, 0.0]], 1.0, truth=[6])])
+    assert len(f) == 2  # 1 km apart: two vessels
+    f.reset()
+    f.step(0.0, [_det("a", 0.0, [[0.0, 0.0]], 400.0, truth=[5])])
+    f.step(0.0, [_det("b", 0.0, [[30.0, 0.0]], 100.0, truth=[5])])  # inside a's gate: assigned, no new track
+    assert len(f) == 1
+    g = TrackFusion(FusionConfig(heartbeat=(), confirm_m=1, confirm_n=1, gate=0.5, exclusion_nis=0.5,
+                                 accel_std=1e-3, init_speed_std=1.0))
+    g.step(0.0, [_det("a", 0.0, [[0.0, 0.0]], 400.0, truth=[5])])
+    # A tight association gate (χ²₂(0.5) = 1.39 < 900 / 500) and no exclusion let "b" start a second track; the
+    # merge (χ²(4) of the state difference 1.8 < 13.3) removes it.
+    g.step(0.0, [_det("b", 0.0, [[30.0, 0.0]], 100.0, truth=[5])])
+    # The confirmed track stays and takes both estimates: σ² = 1 / (1/400 + 1/100) = 80, x = (30/100)·80 = 24.
+    assert len(g) == 1 and g.ids.tolist() == [0] and g.sigma()[0] == pytest.approx(math.sqrt(80.0))
+    assert g.x[0, 0] == pytest.approx(24.0)
 
 
 def test_gate_rejects_far_detections_and_starts_new_tracks() -> None:

@@ -11,7 +11,8 @@ acceleration (Bar-Shalom, Li & Kirubarajan 2001, Sec. 6.2.2; the model of :mod:`
    tracks (position, and velocity for AIS) with the source's covariance divided by its weight; detections left
    over start tentative tracks (only from a source whose health is at least ``init_health``, and not just beyond
    the gate of a confirmed track: ``exclusion_nis``);
-3. *track management*, M-of-N: a tentative track is confirmed once it was updated in ``confirm_m`` of its last
+3. *track management*: two tracks that pass a χ²(4) test on their state difference (``merge``) are one vessel
+   and are merged (the estimates fused); M-of-N: a tentative track is confirmed once it was updated in ``confirm_m`` of its last
    ``confirm_n`` scans and dropped if it is not confirmed after ``confirm_n`` scans (a source with identities,
    ``confirm_sources``, AIS, confirms at once); a confirmed track is dropped after ``delete_after`` s without an
    update (25 s: an AIS-only track outlives one lost 10 s report).
@@ -62,6 +63,7 @@ class FusionConfig:
     :param healthy_nis: mean NIS up to which a source has full health.
     :param health_floor: lowest weight a source's covariance is divided by.
     :param init_health: a source below this health starts no tracks.
+    :param merge: probability mass of the χ²(4) test under which two tracks are one vessel (merged).
     :param exclusion_nis: a detection left unassigned whose NIS to a confirmed track is below this (but beyond the
         gate) starts no track: it counts, capped at this value, as an inconsistency of its source.
     :param freeze_repeats: exact repeats in a row that mark a source frozen.
@@ -83,6 +85,7 @@ class FusionConfig:
     healthy_nis: float = 4.0
     health_floor: float = 0.01
     init_health: float = 0.3
+    merge: float = 0.99
     exclusion_nis: float = 100.0
     freeze_repeats: int = 3
     confirm_sources: tuple[str, ...] = ("ais",)
@@ -92,6 +95,8 @@ class FusionConfig:
     confidence_sigma: float = 25.0
 
     def __post_init__(self) -> None:
+        if not 0.0 < self.merge < 1.0:
+            raise ValueError(f"FusionConfig.merge must be a probability in (0, 1), got {self.merge!r}")
         if not 0.0 < self.gate < 1.0:
             raise ValueError(f"FusionConfig.gate must be a probability in (0, 1), got {self.gate!r}")
         if not (isinstance(self.confirm_m, int) and isinstance(self.confirm_n, int)
@@ -159,6 +164,7 @@ class TrackFusion:
         if not isinstance(self.config, FusionConfig):
             raise ValueError(f"config must be a FusionConfig, got {type(self.config).__name__}")
         self._gate = float(chi2.ppf(self.config.gate, 2))
+        self._merge = float(chi2.ppf(self.config.merge, 4))
         self._dt = -1.0
         self._popcount = np.array([bin(i).count("1") for i in range(1 << self.config.confirm_n)], dtype=np.int64)
         self._window = (1 << self.config.confirm_n) - 1
@@ -217,6 +223,8 @@ class TrackFusion:
         for det in detections:
             hit = self._update(det, hit)
         self.hits = ((self.hits << 1) | hit) & self._window
+        if len(self) > 1:
+            self._merge_duplicates()
         self.scans += 1
         cfg = self.config
         ones = self._popcount[self.hits]
@@ -225,6 +233,37 @@ class TrackFusion:
                         self.scans < cfg.confirm_n)
         if not keep.all():
             self._select(keep)
+
+    def _merge_duplicates(self) -> None:
+        """Two tracks whose states (position and velocity) pass the χ²(4) test on P1 + P2 follow one vessel (e.g.
+        one started by the camera's poor range, one by the radar): keep the confirmed, then the more precise one,
+        with the two estimates fused."""
+        d = self.x[:, None, :] - self.x[None, :, :]
+        s = self.P[:, None] + self.P[None, :]
+        d2 = np.einsum("ijk,ijk->ij", d, np.linalg.solve(s, d[..., None])[..., 0])
+        pair = np.triu(d2 < self._merge, k=1)
+        if not pair.any():
+            return
+        keep = np.ones(len(self), dtype=bool)
+        rank = np.lexsort((self.sigma(), ~self.confirmed))  # best first: confirmed, then smaller σ
+        order = np.empty(len(self), dtype=np.intp)
+        order[rank] = np.arange(len(self))
+        for i, j in zip(*np.nonzero(pair)):
+            if not (keep[i] and keep[j]):
+                continue
+            win, lose = (i, j) if order[i] < order[j] else (j, i)
+            keep[lose] = False
+            # The kept track takes both estimates, fused as independent ones: P = (P1⁻¹ + P2⁻¹)⁻¹.
+            i1, i2 = np.linalg.inv(self.P[win]), np.linalg.inv(self.P[lose])
+            p = np.linalg.inv(i1 + i2)
+            self.x[win] = p @ (i1 @ self.x[win] + i2 @ self.x[lose])
+            self.P[win] = 0.5 * (p + p.T)
+            self.confirmed[win] |= self.confirmed[lose]
+            self.hits[win] |= self.hits[lose]
+            self.last_update[win] = max(self.last_update[win], self.last_update[lose])
+            if self.length_exact[lose] and not self.length_exact[win] or np.isnan(self.length[win]):
+                self.length[win], self.length_exact[win] = self.length[lose], self.length_exact[lose]
+        self._select(keep)
 
     def _select(self, keep: np.ndarray) -> None:
         for name in ("x", "P", "ids", "hits", "scans", "confirmed", "last_update", "truth", "length", "length_exact"):
