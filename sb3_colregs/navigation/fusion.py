@@ -12,8 +12,8 @@ acceleration (Bar-Shalom, Li & Kirubarajan 2001, Sec. 6.2.2; the model of :mod:`
    over start tentative tracks (only from a source whose health is at least ``init_health``, and not just beyond
    the gate of a confirmed track: ``exclusion_nis``);
 3. *track management*: two tracks that pass a χ²(4) test on their state difference (``merge``) are one vessel
-   and are merged (the estimates fused); M-of-N: a tentative track is confirmed once it was updated in ``confirm_m`` of its last
-   ``confirm_n`` scans and dropped if it is not confirmed after ``confirm_n`` scans (a source with identities,
+   and are merged (the estimates fused); M-of-N: a tentative track is confirmed once it was updated in
+   ``confirm_m`` of its last ``confirm_n`` scans and dropped if it is not confirmed after ``confirm_n`` scans (a source with identities,
    ``confirm_sources``, AIS, confirms at once); a confirmed track is dropped after ``delete_after`` s without an
    update (25 s: an AIS-only track outlives one lost 10 s report).
 
@@ -261,7 +261,7 @@ class TrackFusion:
             self.confirmed[win] |= self.confirmed[lose]
             self.hits[win] |= self.hits[lose]
             self.last_update[win] = max(self.last_update[win], self.last_update[lose])
-            if self.length_exact[lose] and not self.length_exact[win] or np.isnan(self.length[win]):
+            if (self.length_exact[lose] and not self.length_exact[win]) or np.isnan(self.length[win]):
                 self.length[win], self.length_exact[win] = self.length[lose], self.length_exact[lose]
         self._select(keep)
 
