@@ -13,9 +13,9 @@ acceleration (Bar-Shalom, Li & Kirubarajan 2001, Sec. 6.2.2; the model of :mod:`
    the gate of a confirmed track: ``exclusion_nis``);
 3. *track management*: two tracks that pass a χ²(4) test on their state difference (``merge``) are one vessel
    and are merged (the estimates fused); M-of-N: a tentative track is confirmed once it was updated in
-   ``confirm_m`` of its last ``confirm_n`` scans and dropped if it is not confirmed after ``confirm_n`` scans (a source with identities,
-   ``confirm_sources``, AIS, confirms at once); a confirmed track is dropped after ``delete_after`` s without an
-   update (25 s: an AIS-only track outlives one lost 10 s report).
+   ``confirm_m`` of its last ``confirm_n`` scans and dropped if it is not confirmed after ``confirm_n`` scans (a
+   source with identities, ``confirm_sources``, AIS, confirms at once); a confirmed track is dropped after
+   ``delete_after`` s without an update (25 s: an AIS-only track outlives one lost 10 s report).
 
 *Consistency checks and confidence weights.* For every assigned detection the normalised innovation squared
 (NIS) against the track, computed with the source's nominal covariance (and for a detection left unassigned
