@@ -12,6 +12,9 @@ Layout (``docs/design.md``): a ``Dict`` of dense padded arrays, window of k fram
   at the end: the role-aware stack's active COLREGs manoeuvre (whether one is active, its course relative to the
   own course over ground as cos/sin, its speed as a fraction of the cruise speed), which a learned controller on
   the role-aware stack needs in order to follow it (the COLREGs expert's actions depend on it).
+* ``confidence`` (k, N_max), only with ``confidence=True`` (the env's ``observation="fused"``): the fusion's
+  confidence of each node's track (row 0, the own ship, 1; padding 0). A separate key, so that the node feature
+  count, and with it every model trained on the ground-truth layout, stays the same.
 
 At reset the window is filled with copies of the first frame; each step it slides by one. Every returned
 array is freshly allocated (never a view of internal state).
@@ -61,6 +64,7 @@ class ObservationBuilder:
     :param land_range: maximum land range in m (ranges are divided by it).
     :param sensor_range: targets farther than this (m) are not observed (paper: radar 5 km).
     :param manoeuvre: the ego vector ends with :data:`MANOEUVRE_FEATURES`.
+    :param confidence: add the ``confidence`` key (module docstring).
     """
 
     def __init__(
@@ -72,6 +76,7 @@ class ObservationBuilder:
         land_range: float = 2000.0,
         sensor_range: float = 5000.0,
         manoeuvre: bool = False,
+        confidence: bool = False,
     ) -> None:
         if window < 1:
             raise ValueError(f"window must be >= 1, got {window}")
@@ -88,6 +93,7 @@ class ObservationBuilder:
         self.land_range = land_range
         self.sensor_range = sensor_range
         self.manoeuvre = bool(manoeuvre)
+        self.confidence = bool(confidence)
         self.ego_names = ego_feature_names(n_lookahead, n_sectors, self.manoeuvre)
         self.ego_dim = len(self.ego_names)
         self._window: dict[str, np.ndarray] = {}
@@ -96,14 +102,15 @@ class ObservationBuilder:
     def observation_space(self) -> spaces.Dict:
         """The ``Dict`` observation space."""
         k, n = self.window, self.max_vessels
-        return spaces.Dict(
-            {
-                "nodes": spaces.Box(-np.inf, np.inf, (k, n, N_NODE_FEATURES), np.float32),
-                "mask": spaces.Box(0.0, 1.0, (k, n), np.float32),
-                "rules": spaces.Box(0.0, 1.0, (k, n, N_RULES), np.float32),
-                "ego": spaces.Box(-np.inf, np.inf, (k, self.ego_dim), np.float32),
-            }
-        )
+        boxes = {
+            "nodes": spaces.Box(-np.inf, np.inf, (k, n, N_NODE_FEATURES), np.float32),
+            "mask": spaces.Box(0.0, 1.0, (k, n), np.float32),
+            "rules": spaces.Box(0.0, 1.0, (k, n, N_RULES), np.float32),
+            "ego": spaces.Box(-np.inf, np.inf, (k, self.ego_dim), np.float32),
+        }
+        if self.confidence:
+            boxes["confidence"] = spaces.Box(0.0, 1.0, (k, n), np.float32)
+        return spaces.Dict(boxes)
 
     def frame(
         self,
@@ -114,6 +121,7 @@ class ObservationBuilder:
         length: np.ndarray,
         roles: np.ndarray,
         ego: np.ndarray,
+        confidence: np.ndarray | None = None,
     ) -> dict[str, np.ndarray]:
         """One frame from the vessel states (row 0 = own ship).
 
@@ -124,6 +132,7 @@ class ObservationBuilder:
         :param length: (N,) lengths, m.
         :param roles: (N−1,) latched ``Encounter`` codes towards each target.
         :param ego: (F_ego,) ego vector (see :meth:`ego_vector`).
+        :param confidence: (N−1,) confidence of each target, in [0, 1] (with ``confidence=True`` only).
         :return: dict of float32 arrays ``nodes`` (N_max, F), ``mask`` (N_max,), ``rules`` (N_max, 6), ``ego``.
         """
         c, s = np.cos(heading[0]), np.sin(heading[0])
@@ -158,7 +167,15 @@ class ObservationBuilder:
         codes = roles[seen - 1]
         has_role = codes > 0
         rules[np.arange(1, m)[has_role], codes[has_role]] = 1.0
-        return {"nodes": nodes, "mask": mask, "rules": rules, "ego": ego.astype(np.float32)}
+        out = {"nodes": nodes, "mask": mask, "rules": rules, "ego": ego.astype(np.float32)}
+        if self.confidence:
+            if confidence is None:
+                raise ValueError("confidence: the builder was made with confidence=True; pass one per target")
+            conf = np.zeros(self.max_vessels, np.float32)
+            conf[0] = 1.0
+            conf[1:m] = confidence[seen - 1]
+            out["confidence"] = conf
+        return out
 
     def ego_vector(
         self,
