@@ -33,6 +33,8 @@ LAYERS: dict[str, int] = {
     "navigation": 5,
     "envs": 6,
     "nn": 7,
+    # The team tasks stand on the envs like the networks do; neither imports the other.
+    "teams": 7,
     "tesac": 8,
     "control": 9,
     "evaluation": 10,

@@ -112,13 +112,7 @@ class ObservationBuilder:
         """
         c, s = np.cos(heading[0]), np.sin(heading[0])
         dp = position - position[0]
-        rng = np.hypot(dp[:, 0], dp[:, 1])
-        # Nearest targets inside the sensor range, at most N_max − 1 of them.
-        seen = np.flatnonzero(rng[1:] <= self.sensor_range) + 1
-        if seen.size > self.max_vessels - 1:
-            seen = seen[np.argsort(rng[seen], kind="stable")[: self.max_vessels - 1]]
-        else:
-            seen = seen[np.argsort(rng[seen], kind="stable")]
+        seen = self.visible(position)
         rows = np.concatenate(([0], seen))
         m = rows.size
 
@@ -143,6 +137,19 @@ class ObservationBuilder:
         has_role = codes > 0
         rules[np.arange(1, m)[has_role], codes[has_role]] = 1.0
         return {"nodes": nodes, "mask": mask, "rules": rules, "ego": ego.astype(np.float32)}
+
+    def visible(self, position: np.ndarray) -> np.ndarray:
+        """Rows of the targets a frame shows: the nearest N_max − 1 inside the sensor range, nearest first.
+
+        :param position: (N, 2) ground positions (north, east), row 0 = own ship, m.
+        :return: (m,) int row indices into ``position`` (all >= 1), in node order after the own ship.
+        """
+        dp = position - position[0]
+        rng = np.hypot(dp[:, 0], dp[:, 1])
+        seen = np.flatnonzero(rng[1:] <= self.sensor_range) + 1
+        if seen.size > self.max_vessels - 1:
+            return seen[np.argsort(rng[seen], kind="stable")[: self.max_vessels - 1]]
+        return seen[np.argsort(rng[seen], kind="stable")]
 
     def ego_vector(
         self,
