@@ -259,6 +259,7 @@ class ColregsTeamEnv(ParallelEnv):
         **kwargs: Any,
     ) -> None:
         super().__init__()
+        self.render_mode = None  # no live rendering; ``sb3_colregs.teams.plot`` pictures a finished episode
         self.task = check_task(task)
         base = config if config is not None else TeamConfig()
         if not isinstance(base, TeamConfig):

@@ -17,9 +17,9 @@ The default sizes are the paper's (Chen et al. 2025, Sec. 4.1: escort 4 v 3, are
 N v M; we pick 3 v 2). The area is a square of ``area_size`` metres (6 km by default, small enough that the
 tests' episodes are short) with the action at its centre. Neutral vessels (default 2) cross it on straight
 ``constant`` tracks through the middle (the scenario generators' traffic behaviour), never closer than
-``neutral_clearance`` to a team ship's start or, in the escort task, to the escorted ship's route. Optional random
-islands (:func:`~sb3_colregs.scenarios.random_islands`) keep clear of every start, the zone, the routes and the
-neutral tracks.
+``neutral_clearance`` to a team ship's start or, in the escort task, to the escorted ship at the same time.
+Optional random islands (:func:`~sb3_colregs.scenarios.random_islands`) keep clear of every start, the zone, the
+routes and the neutral tracks.
 
 Fleet rows of the :class:`~sb3_colregs.world.world.World` built from a layout: blue ships first (row 0 is blue 0,
 the world's "own ship"), then red, then the escorted ship, then the neutrals; every blue and red row is controlled.
@@ -37,6 +37,7 @@ from dataclasses import dataclass, fields, replace
 import numpy as np
 
 from sb3_colregs.scenarios import GenerationError, random_islands
+from sb3_colregs.scenarios.generators import min_track_separation
 from sb3_colregs.units import check_nonnegative, check_positive, wrap_to_pi
 from sb3_colregs.world.spec import IslandSpec, OwnShipSpec, ScenarioSpec, TargetSpec
 from sb3_colregs.world.vessel import get_vessel_class
@@ -323,7 +324,8 @@ def layout_from_ships(
     :param neutrals: neutral vessels (any traffic behaviour).
     :param blue_speed: blue speed cap, m/s.
     :param red_speed: red speed cap, m/s.
-    :param stations: navigation goal of each team ship (blue then red); default the task's (module docstring).
+    :param stations: navigation goal of each team ship (blue then red); default the task's (module docstring); a
+        station within 1 m of its ship's start moves 100 m ahead of it.
     :param zone: area defense: ((north, east), radius) of the defended zone.
     :param escorted: escort: ((north, east, heading, speed), destination) of the escorted ship.
     :param escape: pursuit–evasion: ((north, east), radius) of the escape circle.
@@ -354,10 +356,11 @@ def layout_from_ships(
         stations = [_station(task, np.array(s[:2]), k < len(blue), zone_centre, escorted_goal, escape_centre,
                              None if escape is None else escape[1]) for k, s in enumerate(ships)]
     st = np.array(stations, dtype=np.float64).reshape(len(ships), 2)
-    first = np.array(ships[0][:2])
-    goal0 = st[0] if np.hypot(*(st[0] - first)) >= 1.0 else first + np.array([100.0, 0.0])
+    for k, (n, e, h, _) in enumerate(ships):
+        if math.hypot(st[k, 0] - n, st[k, 1] - e) < 1.0:  # a route needs a goal apart from the start
+            st[k] = (n, e) + 100.0 * _unit(h)
     own = OwnShipSpec(start=(ships[0][0], ships[0][1]), heading=ships[0][2], speed=ships[0][3],
-                      goal=(float(goal0[0]), float(goal0[1])), vessel_class=vessel_class)
+                      goal=(float(st[0, 0]), float(st[0, 1])), vessel_class=vessel_class)
     spec = ScenarioSpec(name=name or f"{task}-constructed", own_ship=own, area=area, islands=list(islands),
                         targets=targets, resolution=resolution)
     speeds = [blue_speed] * len(blue) + [red_speed] * len(red)
@@ -468,9 +471,14 @@ def _neutrals(p: TaskParams, rng: np.random.Generator, starts: list[np.ndarray],
             track = [pos + t * speed * _unit(course) for t in np.linspace(0.0, horizon, 25)]
             if min(_point_segment(s, track[0], track[-1]) for s in starts) < p.neutral_clearance:
                 continue
-            if avoid_route is not None and _segment_distance(avoid_route, (track[0], track[-1])) < \
-                    p.neutral_clearance:
-                continue
+            if avoid_route is not None:
+                a, b = avoid_route
+                esc_course = _bearing(a, b)
+                # In time, not in space: the escorted ship's route crosses the middle like every neutral track.
+                sep = min_track_separation(a[None, :], np.array([esc_course]), np.array([p.escorted_speed]), pos,
+                                           course, speed, horizon)
+                if sep < p.neutral_clearance:
+                    continue
             out.append(TargetSpec(name=f"neutral{k}", vessel_class=p.vessel_class, north=float(pos[0]),
                                   east=float(pos[1]), course=course, speed=speed))
             break
@@ -483,16 +491,6 @@ def _point_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
     d = b - a
     s = float(np.clip(np.dot(p - a, d) / max(float(np.dot(d, d)), 1e-12), 0.0, 1.0))
     return float(np.hypot(*(p - (a + s * d))))
-
-
-def _segment_distance(s1: tuple[np.ndarray, np.ndarray], s2: tuple[np.ndarray, np.ndarray]) -> float:
-    """Distance between two segments (they cross ⇒ 0)."""
-    (a, b), (c, d) = s1, s2
-    def cross(o: np.ndarray, p: np.ndarray, q: np.ndarray) -> float:
-        return float((p[0] - o[0]) * (q[1] - o[1]) - (p[1] - o[1]) * (q[0] - o[0]))
-    if cross(a, b, c) * cross(a, b, d) < 0 and cross(c, d, a) * cross(c, d, b) < 0:
-        return 0.0
-    return min(_point_segment(a, c, d), _point_segment(b, c, d), _point_segment(c, a, b), _point_segment(d, a, b))
 
 
 def _finish(p: TaskParams, rng: np.random.Generator, blue: list[Ship], red: list[Ship],
