@@ -19,9 +19,10 @@ Blue (the capturing side: defenders, escorts, pursuers):
 - :class:`Interceptor` (``"intercept"``): ships are paired one to one with red ships (closest pairs first; spare
   ships take their nearest) and head for the closed-form intercept point :func:`intercept_point` of a target on
   a straight track (pure pursuit when no intercept exists).
-- :class:`FlankSplit` (``"flank_split"``): the pairing of ``intercept``, but the ships of one target (and, for a
-  single ship, alternately by index) approach from opposite flanks: their aim point is offset ``flank_offset`` to
-  either side of the target's track until they are within ``engage_range``, then they intercept.
+- :class:`FlankSplit` (``"flank_split"``): the pairing of ``intercept``, but the ships of one target approach from
+  opposite flanks (ordered by the side they are on, so they do not cross each other's way; a lone ship from its
+  own side): their aim point is offset ``flank_offset`` to either side of the target's track until they are
+  within ``engage_range``, then they intercept.
 - :class:`ZoneGuard` (``"zone_guard"``, area defense): each ship guards the point of the zone's perimeter ring
   (``zone_radius + guard_margin``) in the bearing of its paired attacker and intercepts it once the attacker is
   within ``engage_range`` of that point.
@@ -294,37 +295,45 @@ class FlankSplit(Interceptor):
     flank_offset: float = 600.0
     engage_range: float = 500.0
 
-    def flank_signs(self, pairs: np.ndarray) -> np.ndarray:
-        """+1 (starboard of the target's track) or −1 (port) per ship: alternating among the ships of one target,
-        and for lone ships alternating by their index."""
+    @staticmethod
+    def _starboard(view: TeamView, i: int, j: int) -> np.ndarray:
+        """Unit vector to starboard of red ship ``j``'s track (of the line from ship ``i`` when it is stopped)."""
+        vel = view.opp_velocity[j]
+        speed = float(np.hypot(*vel))
+        los = view.opp_position[j] - view.position[i]
+        track = vel / speed if speed > 0.1 else los / max(float(np.hypot(*los)), 1e-9)
+        return np.array([-track[1], track[0]])
+
+    def flank_signs(self, view: TeamView, pairs: np.ndarray) -> np.ndarray:
+        """+1 (starboard of the target's track) or −1 (port) per ship. The ships of one target, ordered from its
+        starboard to its port side, take +1, −1, +1, ...: they split without crossing each other's way; a lone
+        ship takes the flank it is on."""
         signs = np.zeros(len(pairs))
-        lone = 0
         for j in np.unique(pairs[pairs >= 0]):
             mine = np.flatnonzero(pairs == j)
+            lateral = np.array([float((view.position[i] - view.opp_position[j]) @ self._starboard(view, i, j))
+                                for i in mine])
             if len(mine) == 1:
-                signs[mine[0]] = 1.0 if lone % 2 == 0 else -1.0
-                lone += 1
-            else:
-                signs[mine] = [1.0 if k % 2 == 0 else -1.0 for k in range(len(mine))]
+                signs[mine[0]] = 1.0 if lateral[0] >= 0.0 else -1.0
+                continue
+            order = mine[np.argsort(-lateral, kind="stable")]
+            signs[order] = [1.0 if k % 2 == 0 else -1.0 for k in range(len(mine))]
         return signs
 
     def aim_points(self, view: TeamView) -> list[np.ndarray | None]:
         """The aim point of every ship (None: no target)."""
         pairs = _pair(view.position, view.active, view.opp_position, view.opp_active)
-        signs = self.flank_signs(pairs)
+        signs = self.flank_signs(view, pairs)
         out: list[np.ndarray | None] = [None] * view.n
         for i, j in enumerate(pairs):
             if j < 0:
                 continue
-            tgt, vel = view.opp_position[j], view.opp_velocity[j]
+            tgt = view.opp_position[j]
             rng_ = float(np.hypot(*(tgt - view.position[i])))
             if rng_ <= self.engage_range:
                 out[i] = self.aim(view, i, int(j))
                 continue
-            speed = float(np.hypot(*vel))
-            track = vel / speed if speed > 0.1 else (tgt - view.position[i]) / max(rng_, 1e-9)
-            starboard = np.array([-track[1], track[0]])
-            out[i] = tgt + signs[i] * min(self.flank_offset, 0.5 * rng_) * starboard
+            out[i] = tgt + signs[i] * min(self.flank_offset, 0.5 * rng_) * self._starboard(view, i, int(j))
         return out
 
     def commands(self, view: TeamView, rng: np.random.Generator) -> list[tuple[float, float] | None]:
