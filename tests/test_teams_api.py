@@ -21,6 +21,7 @@ from sb3_colregs.teams import (
     layout_from_ships,
     make_heuristic,
     make_team_env,
+    split_observation,
 )
 from sb3_colregs.world.spec import TargetSpec
 
@@ -108,7 +109,8 @@ def test_every_side_of_every_task_has_three_heuristics():
             assert len(heuristics_for(task, side)) - 1 >= 3  # hold_course aside
 
 
-def test_observation_kinds_rules_and_task_features_on_a_constructed_layout():
+@pytest.mark.parametrize("layout_kind", ["packed", "keys"])
+def test_observation_kinds_rules_and_task_features_on_a_constructed_layout(layout_kind):
     # Defender heading east at the origin of the picture; the zone 1000 m south of it (on its starboard beam);
     # a neutral head-on 2 km ahead, an attacker 1.5 km ahead, a second defender 500 m astern.
     neutral = TargetSpec(name="n0", vessel_class="viknes830", north=C + 10.0, east=C + 2000.0, course=-math.pi / 2,
@@ -116,11 +118,17 @@ def test_observation_kinds_rules_and_task_features_on_a_constructed_layout():
     layout = layout_from_ships("area_defense", blue=[(C, C, math.pi / 2, 5.0), (C, C - 500.0, math.pi / 2, 5.0)],
                                red=[(C - 10.0, C + 1500.0, -math.pi / 2, 5.0)], neutrals=[neutral],
                                zone=((C - 1000.0, C), 300.0))
-    env = make_team_env("area_defense", layout=layout, opponent="hold_course", time_limit=100.0, window=3)
+    env = make_team_env("area_defense", layout=layout, opponent="hold_course", time_limit=100.0, window=3,
+                        observation=layout_kind)
     obs, _ = env.reset(seed=0)
-    o = obs["defender_0"]
-    assert set(o) == {"nodes", "mask", "rules", "ego", "kind", "task"}
+    raw = obs["defender_0"]
+    assert set(raw) == ({"nodes", "mask", "rules", "ego"} | ({"kind", "task"} if layout_kind == "keys" else set()))
+    o = split_observation(raw)
     assert o["kind"].shape == (3, env.config.max_vessels, len(KINDS))
+    assert o["nodes"].shape == (3, env.config.max_vessels, 10)
+    assert o["ego"].shape == (3, env._template.ego_dim)
+    if layout_kind == "packed":
+        assert raw["nodes"].shape[-1] == 10 + len(KINDS) and raw["ego"].shape[-1] == env._template.ego_dim + 18
     kind = o["kind"][-1]
     # Nodes nearest first: self, teammate (500 m), opponent (1500 m), neutral (2000 m).
     assert o["mask"][-1].tolist()[:5] == [1, 1, 1, 1, 0]
@@ -139,7 +147,7 @@ def test_observation_kinds_rules_and_task_features_on_a_constructed_layout():
     go = np.array([0.0, 2 * 5.0 / 8.0 - 1.0], dtype=np.float32)
     for _ in range(3):
         obs, *_ = env.step({"defender_0": go, "defender_1": go})
-    rules = obs["defender_0"]["rules"][-1]
+    rules = split_observation(obs["defender_0"])["rules"][-1]
     # Head-on with the neutral (Rule 14): its row holds the role; the head-on attacker's row holds none.
     assert rules[3].tolist() == [float(c == Encounter.HEAD_ON) for c in range(6)]
     assert not rules[2].any() and not rules[1].any()
@@ -206,8 +214,31 @@ def test_a_policy_with_observations_gets_them_in_its_view():
     seen = opp.seen[0]
     assert set(seen) == {"evader_0", "evader_1"}
     assert set(seen["evader_0"]) == set(obs["pursuer_0"])
-    assert seen["evader_0"]["task"][-1, TASK_FEATURES.index("is_blue")] == 0.0
+    assert split_observation(seen["evader_0"])["task"][-1, TASK_FEATURES.index("is_blue")] == 0.0
     # Heuristics read the ground truth only.
     env = make_team_env("pursuit_evasion", opponent="evasive", **SHORT)
     env.reset(seed=0)
     assert env.team_view("red").observations is None
+
+
+def test_both_layouts_hold_the_same_numbers_and_te_sac_reads_the_packed_kinds():
+    th = pytest.importorskip("torch")
+    from sb3_colregs.nn import TEFeaturesExtractor
+    from sb3_colregs.nn.presets import get_preset
+
+    packed = make_team_env("escort", n_escorts=2, n_attackers=2, window=2, time_limit=30.0)
+    keys = make_team_env("escort", n_escorts=2, n_attackers=2, window=2, time_limit=30.0, observation="keys")
+    a, _ = packed.reset(seed=7)
+    b, _ = keys.reset(seed=7)
+    for part, value in split_observation(a["escort_0"]).items():
+        np.testing.assert_array_equal(value, b["escort_0"][part])
+    kwargs = get_preset("cpu")["features_extractor_kwargs"]
+    extractor = TEFeaturesExtractor(packed.observation_space("escort_0"), **kwargs)
+    batch = {k: th.as_tensor(v[None]) for k, v in a["escort_0"].items()}
+    with th.no_grad():
+        out = extractor(batch)
+        flipped = {k: v.clone() for k, v in batch.items()}
+        flipped["nodes"][..., 1:, 10:15] = flipped["nodes"][..., 1:, 10:15].flip(-1)  # other kinds
+        out2 = extractor(flipped)
+    assert out.shape == (1, kwargs["features_dim"])
+    assert not th.allclose(out, out2)  # the network sees who is a teammate, an opponent or a neutral

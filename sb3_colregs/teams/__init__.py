@@ -14,7 +14,16 @@ from __future__ import annotations
 
 from typing import Any
 
-from sb3_colregs.teams.env import KINDS, OUTCOMES, STATUSES, TASK_FEATURES, ColregsTeamEnv, TeamConfig
+from sb3_colregs.teams.env import (
+    KINDS,
+    OBSERVATION_LAYOUTS,
+    OUTCOMES,
+    STATUSES,
+    TASK_FEATURES,
+    ColregsTeamEnv,
+    TeamConfig,
+    split_observation,
+)
 from sb3_colregs.teams.heuristics import HEURISTICS, Heuristic, heuristics_for, intercept_point, make_heuristic, steer
 from sb3_colregs.teams.metrics import TeamEpisodeMetrics, outcome_rates, wilson_interval
 from sb3_colregs.teams.tasks import (
@@ -75,6 +84,7 @@ __all__ = [
     "DEFAULT_SIZES",
     "HEURISTICS",
     "KINDS",
+    "OBSERVATION_LAYOUTS",
     "OUTCOMES",
     "SIDES",
     "SIZE_KEYWORDS",
@@ -98,6 +108,7 @@ __all__ = [
     "make_team_env",
     "outcome_rates",
     "register_team_env",
+    "split_observation",
     "steer",
     "wilson_interval",
 ]

@@ -19,7 +19,7 @@ from pettingzoo import ParallelEnv
 
 from sb3_colregs.colregs import RoleTracker, score_episode
 from sb3_colregs.colregs.trajectory import Trajectory
-from sb3_colregs.envs.graph_features import POS_SCALE, VEL_SCALE
+from sb3_colregs.envs.graph_features import N_NODE_FEATURES, POS_SCALE, VEL_SCALE
 from sb3_colregs.envs.observation import ObservationBuilder
 from sb3_colregs.envs.reward import (
     RewardConfig,
@@ -39,7 +39,8 @@ from sb3_colregs.units import check_positive
 from sb3_colregs.world.energy import EnergyMeter
 from sb3_colregs.world.world import World, WorldConfig
 
-__all__ = ["KINDS", "OUTCOMES", "STATUSES", "TASK_FEATURES", "ColregsTeamEnv", "TeamConfig"]
+__all__ = ["KINDS", "OBSERVATION_LAYOUTS", "OUTCOMES", "STATUSES", "TASK_FEATURES", "ColregsTeamEnv", "TeamConfig",
+           "split_observation"]
 
 #: Columns of the ``kind`` observation key: the node's relation to the observing ship (one-hot over the first
 #: five) plus a flag for a team ship out of play.
@@ -53,6 +54,8 @@ TASK_FEATURES: tuple[str, ...] = (
     "escape_x", "escape_y", "escape_radius",  # pursuit–evasion: arena centre and escape distance
     "is_blue", "active", "team_active", "opponents_active", "time_left",
 )
+#: Values of ``TeamConfig.observation``.
+OBSERVATION_LAYOUTS: tuple[str, ...] = ("packed", "keys")
 #: Episode outcomes (from a team's point of view).
 OUTCOMES: tuple[str, ...] = ("win", "loss", "draw")
 #: Status of a team ship; every status but ``"active"`` is out of play for the rest of the episode.
@@ -71,6 +74,8 @@ class TeamConfig:
     :param n_sectors: land-range sectors in ``ego``.
     :param land_range: maximum land range, m.
     :param sensor_range: vessels farther than this are not observed, m.
+    :param observation: ``"packed"`` (kinds appended to the node columns, task features to the ego vector) or
+        ``"keys"`` (separate ``kind`` and ``task`` keys); see :class:`ColregsTeamEnv`, "Observation Space".
     :param time_limit: episode time limit (when the layout's scenario gives none), s; a time-out is a draw.
     :param capture_radius: a red ship this close to an active blue ship is captured, m.
     :param strike_radius: escort: a red ship this close to the escorted ship has struck it, m.
@@ -96,6 +101,7 @@ class TeamConfig:
     n_sectors: int = 12
     land_range: float = 2000.0
     sensor_range: float = 5000.0
+    observation: str = "packed"
     time_limit: float = 600.0
     capture_radius: float = 150.0
     strike_radius: float = 100.0
@@ -126,6 +132,8 @@ class TeamConfig:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < low:
                 raise ValueError(f"TeamConfig.{name}: must be an int >= {low}, got {v!r}")
+        if self.observation not in OBSERVATION_LAYOUTS:
+            raise ValueError(f"TeamConfig.observation: must be one of {OBSERVATION_LAYOUTS}, got {self.observation!r}")
         if self.coordination not in COORDINATIONS:
             raise ValueError(f"TeamConfig.coordination: must be one of {COORDINATIONS}, got {self.coordination!r}")
         for name, cls in (("coordinator", CoordinatorConfig), ("reward", RewardConfig), ("world", WorldConfig)):
@@ -185,9 +193,15 @@ class ColregsTeamEnv(ParallelEnv):
     ## Observation Space
 
     Per agent the single-ship env's ``Dict`` window of k frames (``nodes``, ``mask``, ``rules``, ``ego``; row 0 is
-    the agent, then the nearest N_max − 1 vessels in sensor range) plus two keys:
-    ``kind`` (k, N_max, 6) — per node :data:`KINDS` (self, teammate, opponent, neutral, escorted; one-hot) and an
-    out-of-play flag — and ``task`` (k, 18), :data:`TASK_FEATURES`. ``rules`` holds the agent's latched COLREGs
+    the agent, then the nearest N_max − 1 vessels in sensor range) with the team facts added: per node its
+    :data:`KINDS` (self, teammate, opponent, neutral, escorted: one-hot; and an out-of-play flag), per frame the
+    :data:`TASK_FEATURES` (zone, escorted ship, escape circle relative to the agent, team status, time left). With
+    ``TeamConfig.observation="packed"`` (the default) they are appended as columns: ``nodes`` (k, N_max, 10 + 6)
+    = ``NODE_FEATURES`` + :data:`KINDS`, ``ego`` (k, F_ego + 18) = the ego columns + :data:`TASK_FEATURES`, so the
+    unchanged :class:`~sb3_colregs.nn.TEFeaturesExtractor` reads them (it takes any node and ego width); with
+    ``"keys"`` they are two extra keys ``kind`` (k, N_max, 6) and ``task`` (k, 18) and ``nodes`` / ``ego`` keep
+    the single-ship widths (an extractor that ignores unknown keys then ignores them).
+    :func:`split_observation` gives the four parts of either layout. ``rules`` holds the agent's latched COLREGs
     role towards each *neutral* (none towards the teams' ships). ``ego``'s route entries come from the agent's
     navigation stack, whose goal is its station (:mod:`sb3_colregs.teams.tasks`).
 
@@ -287,11 +301,19 @@ class ColregsTeamEnv(ParallelEnv):
                                             cfg.land_range, cfg.sensor_range)
         base_space = self._template.observation_space
         k, n = cfg.window, cfg.max_vessels
-        self._obs_space = spaces.Dict({
-            **base_space.spaces,
-            "kind": spaces.Box(0.0, 1.0, (k, n, len(KINDS)), np.float32),
-            "task": spaces.Box(-np.inf, np.inf, (k, len(TASK_FEATURES)), np.float32),
-        })
+        if cfg.observation == "keys":
+            self._obs_space = spaces.Dict({
+                **base_space.spaces,
+                "kind": spaces.Box(0.0, 1.0, (k, n, len(KINDS)), np.float32),
+                "task": spaces.Box(-np.inf, np.inf, (k, len(TASK_FEATURES)), np.float32),
+            })
+        else:
+            f_ego = self._template.ego_dim + len(TASK_FEATURES)
+            self._obs_space = spaces.Dict({
+                **base_space.spaces,
+                "nodes": spaces.Box(-np.inf, np.inf, (k, n, N_NODE_FEATURES + len(KINDS)), np.float32),
+                "ego": spaces.Box(-np.inf, np.inf, (k, f_ego), np.float32),
+            })
         self._act_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         self._rng = np.random.default_rng()
         self.world: World | None = None
@@ -759,8 +781,13 @@ class ColregsTeamEnv(ParallelEnv):
             time_left_frac=max(0.0, 1.0 - world.time / self.time_limit),
         )
         frame = b.frame(pos, heading, world.velocity[order], fleet.sog[order], world.lengths[order], roles, ego)
-        frame["kind"] = self._kinds(order, b.visible(pos), r)
-        frame["task"] = self._task_features(r, own, hdg)
+        kind = self._kinds(order, b.visible(pos), r)
+        task = self._task_features(r, own, hdg)
+        if cfg.observation == "keys":
+            frame["kind"], frame["task"] = kind, task
+        else:
+            frame["nodes"] = np.concatenate((frame["nodes"], kind), axis=-1)
+            frame["ego"] = np.concatenate((frame["ego"], task))
         return frame
 
     def _kinds(self, order: np.ndarray, seen: np.ndarray, r: int) -> np.ndarray:
@@ -841,3 +868,18 @@ def _probe_view(task: str, side: str) -> TeamView:
                     heading=z1, yaw_rate=z1, water_speed=z1, active=z1.astype(bool), params=(), max_speed=z1,
                     opp_position=z2, opp_velocity=z2, opp_active=z1.astype(bool), neutral_position=z2,
                     neutral_velocity=z2, capture_radius=1.0, strike_radius=1.0)
+
+
+def split_observation(obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The parts of one team observation in either layout: ``nodes`` (..., 10), ``mask``, ``rules``, ``ego`` (the
+    single-ship widths), ``kind`` (..., N_max, 6) and ``task`` (..., 18) (views of a packed observation).
+
+    :param obs: an agent's observation (``"packed"`` or ``"keys"``), batched or not.
+    """
+    if "kind" in obs:
+        return dict(obs)
+    out = dict(obs)
+    out["nodes"], out["kind"] = obs["nodes"][..., :N_NODE_FEATURES], obs["nodes"][..., N_NODE_FEATURES:]
+    n_task = len(TASK_FEATURES)
+    out["ego"], out["task"] = obs["ego"][..., :-n_task], obs["ego"][..., -n_task:]
+    return out
