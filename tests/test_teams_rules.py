@@ -208,3 +208,21 @@ def test_stepping_after_the_end_and_bad_actions_raise():
     assert env.agents == []
     with pytest.raises(RuntimeError, match="reset"):
         env.step({"defender_0": STOP})
+
+
+def test_reward_terms_of_a_straight_closing_step_by_hand():
+    # A pursuer at 5 m/s straight at a stopped evader 1002 m ahead, no neutrals: each step closes 5 m, so the
+    # efficiency term is progress / progress_scale = 0.5 with no rudder, no acceleration and no energy weight;
+    # safety and compliance are 0 (no neutral), the objective 0 until the capture.
+    layout = layout_from_ships("pursuit_evasion", blue=[(C, C, NORTH, 5.0)], red=[(C + 1002.0, C, NORTH, 0.0)],
+                               escape=((C, C), 2500.0))
+    env = make_team_env("pursuit_evasion", layout=layout, opponent="hold_course", time_limit=1000.0, window=1)
+    env.reset(seed=0)
+    rc = env.config.reward
+    go = _hold_action(5.0, 8.0)
+    for _ in range(5):
+        _, rew, _, _, infos = env.step({"pursuer_0": go})
+        terms = infos["pursuer_0"]["reward_terms"]
+        assert terms == {"safety": 0.0, "compliance": 0.0, "efficiency": pytest.approx(5.0 / rc.progress_scale),
+                         "objective": 0.0}
+        assert rew["pursuer_0"] == pytest.approx(rc.gamma * 5.0 / rc.progress_scale)
