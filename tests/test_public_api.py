@@ -8,7 +8,7 @@ import sb3_colregs
 
 PACKAGES = ["sb3_colregs.colregs", "sb3_colregs.world", "sb3_colregs.scenarios", "sb3_colregs.planning",
             "sb3_colregs.navigation", "sb3_colregs.envs", "sb3_colregs.nn", "sb3_colregs.tesac", "sb3_colregs.control",
-            "sb3_colregs.evaluation", "sb3_colregs.training"]
+            "sb3_colregs.evaluation", "sb3_colregs.training", "sb3_colregs.teams"]
 
 
 @pytest.mark.parametrize("package", PACKAGES)
