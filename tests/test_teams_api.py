@@ -242,3 +242,15 @@ def test_both_layouts_hold_the_same_numbers_and_te_sac_reads_the_packed_kinds():
         out2 = extractor(flipped)
     assert out.shape == (1, kwargs["features_dim"])
     assert not th.allclose(out, out2)  # the network sees who is a teammate, an opponent or a neutral
+
+
+def test_global_state_for_a_centralised_critic():
+    env = make_team_env("escort", n_escorts=2, n_attackers=1, n_neutrals=2, **SHORT)
+    env.reset(seed=1)
+    state = env.state()
+    assert state.shape == env.state_space.shape == (5 * (2 + 1 + 1 + 2) + 1,)
+    assert env.state_space.contains(state)
+    rows = state[:-1].reshape(-1, 5)
+    pos = env.world.fleet.position
+    np.testing.assert_allclose(rows[:, :2] * 1000.0, pos - 3000.0, atol=1e-3)  # area centre (3 km, 3 km)
+    assert rows[:, 4].tolist() == [1.0] * 6 and state[-1] == 1.0

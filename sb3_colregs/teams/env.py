@@ -315,6 +315,12 @@ class ColregsTeamEnv(ParallelEnv):
                 "ego": spaces.Box(-np.inf, np.inf, (k, f_ego), np.float32),
             })
         self._act_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+        n_vessels = layout.n_vessels if layout is not None else (
+            params.n_blue + params.n_red + (task == "escort") + params.n_neutrals)
+        #: The global state of :meth:`state` (a centralised critic's input): per vessel in fleet order its position
+        #: relative to the area centre / POS_SCALE (north, east), ground velocity / VEL_SCALE and an in-play flag
+        #: (1 for the escorted ship and the neutrals), then the fraction of the time limit left.
+        self.state_space = spaces.Box(-np.inf, np.inf, (5 * n_vessels + 1,), np.float32)
         self._rng = np.random.default_rng()
         self.world: World | None = None
         self.layout: TeamLayout | None = None
@@ -432,6 +438,21 @@ class ColregsTeamEnv(ParallelEnv):
 
     def close(self) -> None:
         pass
+
+    def state(self) -> np.ndarray:
+        """The global state (:attr:`state_space`), e.g. for a centralised critic (MAPPO, QMIX)."""
+        world, layout = self._require()
+        n = world.n
+        if 5 * n + 1 != self.state_space.shape[0]:
+            raise RuntimeError(f"state: this episode has {n} vessels, the state space was sized for "
+                               f"{(self.state_space.shape[0] - 1) // 5}")
+        n0, n1, e0, e1 = layout.spec.area
+        centre = np.array([0.5 * (n0 + n1), 0.5 * (e0 + e1)])
+        active = np.ones(n)
+        active[: len(self._status)] = [s == "active" for s in self._status]
+        out = np.concatenate(((world.fleet.position - centre) / POS_SCALE, world.velocity / VEL_SCALE,
+                              active[:, None]), axis=1).ravel()
+        return np.append(out, max(0.0, 1.0 - world.time / self.time_limit)).astype(np.float32)
 
     # ------------------------------------------------------------------ public helpers
     def team_view(self, side: str, observations: bool | None = None) -> TeamView:
