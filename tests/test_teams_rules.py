@@ -203,6 +203,9 @@ def test_stepping_after_the_end_and_bad_actions_raise():
         env.step({"attacker_0": STOP})
     with pytest.raises(ValueError, match=r"actions\['defender_0'\]"):
         env.step({"defender_0": np.array([np.nan, 0.0])})
+    with pytest.raises(ValueError, match=r"shape \(2,\)"):
+        env.step({"defender_0": np.zeros(3)})
+    assert env.world.time == 0.0 and env.world.n_steps == 0  # nothing moved
     env.step({"defender_0": STOP})
     env.step({"defender_0": STOP})
     assert env.agents == []

@@ -405,16 +405,21 @@ class ColregsTeamEnv(ParallelEnv):
         cfg = self.config
         learn_rows = layout.side_rows(self.learning_team)
         opp_rows = layout.side_rows(self.opponent_team)
+        # Every learning action is checked before anything changes: a bad one leaves the env as it was.
+        checked = {agent: _checked_action(a, agent) for agent, a in actions.items()}
         opp_actions = self.opponent.act(self.team_view(self.opponent_team), self._rng)
+        if not isinstance(opp_actions, dict):
+            raise ValueError(f"opponent: act(view, rng) must return a dict agent -> action, got "
+                             f"{type(opp_actions).__name__}")
+        opp_agents = set(self.side_agents[self.opponent_team])
+        checked.update({agent: _checked_action(a, agent) for agent, a in opp_actions.items() if agent in opp_agents})
         before = list(self._status)
-        for side, rows, acts in ((self.learning_team, learn_rows, actions), (self.opponent_team, opp_rows,
-                                                                              opp_actions)):
+        for side, rows in ((self.learning_team, learn_rows), (self.opponent_team, opp_rows)):
             for agent, r in zip(self.side_agents[side], rows):
-                self._command(r, acts.get(agent) if isinstance(acts, dict) else None, agent)
+                self._command(r, checked.get(agent))
         fleet = world.fleet
         prev_speed = fleet.speed[:len(before)].copy()
         self._prev_team_pos = fleet.position.copy()
-        prev_active = {s: self._active_mask(s) for s in SIDES}
         world.step(self._rudder_cmd.copy(), self._speed_cmd.copy(), cfg.dt)
         step_energy = self._energy.update(fleet.speed[:len(before)].copy(), fleet.rudder[:len(before)].copy(),
                                           cfg.dt)
@@ -422,7 +427,7 @@ class ColregsTeamEnv(ParallelEnv):
         self._judge(world, layout, neutral_hit)
         self._push_frames(first=False)
         obs = self._observations(self.learning_team)
-        rewards, infos = self._rewards(world, layout, before, prev_speed, step_energy, prev_active)
+        rewards, infos = self._rewards(world, layout, before, prev_speed, step_energy)
         done = self._outcome is not None
         truncated = done and self._reason == "time_limit"
         terms = {a: bool(done and not truncated) for a in self.agents}
@@ -584,16 +589,16 @@ class ColregsTeamEnv(ParallelEnv):
         layout = self._require()[1]
         return np.array([self._status[r] == "active" for r in layout.side_rows(side)])
 
-    def _command(self, r: int, action: Any, agent: str) -> None:
+    def _command(self, r: int, a: np.ndarray | None) -> None:
+        """Rudder and speed commands of team ship ``r`` from a checked action (None: rudder 0, last speed)."""
         world, layout = self._require()
         p = world.params[r]
         if self._status[r] != "active":
             self._rudder_cmd[r], self._speed_cmd[r] = 0.0, p.U_min
             return
-        if action is None:
+        if a is None:
             self._rudder_cmd[r] = 0.0
             return
-        a = _checked_action(action, agent)
         self._rudder_cmd[r] = float(a[0]) * p.delta_max
         self._speed_cmd[r] = p.U_min + 0.5 * (float(a[1]) + 1.0) * (float(layout.max_speed[r]) - p.U_min)
         if r in self._observers:
@@ -693,7 +698,7 @@ class ColregsTeamEnv(ParallelEnv):
         return max(0.0, float(layout.escape_radius) - float(np.hypot(*(pos[r] - layout.escape_centre))))
 
     def _rewards(self, world: World, layout: TeamLayout, before: list[str], prev_speed: np.ndarray,
-                 step_energy: np.ndarray, prev_active: dict[str, np.ndarray]) -> tuple[dict, dict]:
+                 step_energy: np.ndarray) -> tuple[dict, dict]:
         cfg, rc = self.config, self.config.reward
         fleet = world.fleet
         own = self.learning_team
