@@ -207,7 +207,7 @@ class ColregsTeamEnv(ParallelEnv):
 
     ## Rules
 
-    Each step, after the world step, in this order (``docs`` of the outcomes in :mod:`sb3_colregs.teams`):
+    Each step, after the world step, in this order:
 
     1. *Out of play.* A team ship in a collision with any vessel (hull circles touch, ``World.collided_pairs``),
        aground, or off the chart is out of play (status ``collided`` / ``grounded`` / ``out_of_area``): it stops
