@@ -229,3 +229,24 @@ def test_reward_terms_of_a_straight_closing_step_by_hand():
         assert terms == {"safety": 0.0, "compliance": 0.0, "efficiency": pytest.approx(5.0 / rc.progress_scale),
                          "objective": 0.0}
         assert rew["pursuer_0"] == pytest.approx(rc.gamma * 5.0 / rc.progress_scale)
+
+
+@pytest.mark.parametrize(("blue_hit", "red_hit", "event", "blue_out", "red_out", "time_up", "expected"), [
+    (True, False, "", False, True, False, ("loss", "neutral_collision")),  # ramming beats the last capture
+    (False, True, "zone_breached", False, False, False, ("win", "neutral_collision")),
+    (True, True, "", False, False, True, ("draw", "neutral_collision")),
+    (False, False, "escorted_neutral_collision", False, False, False, ("draw", "escorted_neutral_collision")),
+    (False, False, "escorted_struck", False, True, False, ("loss", "escorted_struck")),
+    (False, False, "evader_escaped", False, True, False, ("loss", "evader_escaped")),
+    (False, False, "", True, True, False, ("draw", "both_out")),
+    (False, False, "escorted_arrived", True, False, False, ("win", "escorted_arrived")),
+    (False, False, "", False, True, True, ("win", "opponents_out")),
+    (False, False, "", True, False, True, ("loss", "team_out")),
+    (False, False, "", False, False, True, ("draw", "time_limit")),
+    (False, False, "", False, False, False, (None, "")),
+])
+def test_the_outcome_precedence_table(blue_hit, red_hit, event, blue_out, red_out, time_up, expected):
+    from sb3_colregs.teams.rules import StepEvents, judge
+
+    ev = StepEvents(neutral_hit={"blue": blue_hit, "red": red_hit}, task_event=event)
+    assert judge(ev, blue_out, red_out, time_up) == expected

@@ -32,7 +32,8 @@ from sb3_colregs.envs.reward import (
 from sb3_colregs.navigation import COORDINATIONS, NavigationConfig, NavigationStack
 from sb3_colregs.planning.coordinator import CoordinatorConfig, UnreachableGoalError
 from sb3_colregs.teams.heuristics import make_heuristic
-from sb3_colregs.teams.metrics import TeamEpisodeMetrics, team_episode_metrics
+from sb3_colregs.teams.metrics import LOST_STATUSES, TeamEpisodeMetrics, team_episode_metrics
+from sb3_colregs.teams.rules import apply_events, judge
 from sb3_colregs.teams.tasks import SIDES, TaskParams, TeamLayout, check_task, generate_layout, role_names
 from sb3_colregs.teams.view import TeamView
 from sb3_colregs.units import check_positive
@@ -60,7 +61,6 @@ OBSERVATION_LAYOUTS: tuple[str, ...] = ("packed", "keys")
 OUTCOMES: tuple[str, ...] = ("win", "loss", "draw")
 #: Status of a team ship; every status but ``"active"`` is out of play for the rest of the episode.
 STATUSES: tuple[str, ...] = ("active", "captured", "collided", "grounded", "out_of_area", "escaped")
-_LOST = ("captured", "collided", "grounded", "out_of_area")  # out of play against the team's will
 
 
 @dataclass(frozen=True)
@@ -168,7 +168,8 @@ class _Observer:
         self.reference = reference
         self.roles = np.zeros(tracker.n_targets, dtype=np.int8)
         self.speed_cmd_frac = speed_cmd_frac
-        self.guidance = None
+        self.guidance: Any = None
+        self.last: dict[str, np.ndarray] = {}  # the latest observation window
 
 
 class ColregsTeamEnv(ParallelEnv):
@@ -207,25 +208,14 @@ class ColregsTeamEnv(ParallelEnv):
 
     ## Rules
 
-    Each step, after the world step, in this order:
-
-    1. *Out of play.* A team ship in a collision with any vessel (hull circles touch, ``World.collided_pairs``),
-       aground, or off the chart is out of play (status ``collided`` / ``grounded`` / ``out_of_area``): it stops
-       (speed command U_min) and stays afloat as an obstacle.
-    2. *Captures.* Every active red ship within ``capture_radius`` of an active blue ship is captured.
-    3. *Task events*: area defense — an active attacker inside the zone (distance to its centre <= the radius) is
-       a *breach*; escort — an active attacker within ``strike_radius`` of the escorted ship, or a team ship's hull
-       touching it, is a *strike* (a blue ship's touch counts the same: the escort rammed its charge), and the
-       escorted ship inside ``arrival_radius`` of its destination has *arrived*; pursuit–evasion — an active evader
-       ``escape_radius`` or farther from the arena centre has *escaped*.
-    4. *Outcome* (blue's point of view; red's is the mirror), the first that applies:
-       a ship of a team in a collision with a *neutral* vessel this step — that team has not won: it loses
-       (both teams: a draw) (``"neutral_collision"``); escort: the escorted ship touched by a neutral — draw;
-       breach / strike / escape — loss; both teams out of play — draw; every red ship out of play or the escorted
-       ship arrived — win; every blue ship out of play — loss; the time limit — draw (truncation).
-
-    Captures are judged before breaches and strikes, so an attacker captured in the step it would breach has not
-    breached.
+    Judged after every world step (:mod:`sb3_colregs.teams.rules`, in this order): a team ship that touches any
+    vessel, grounds or leaves the chart is out of play (it stops and stays afloat as an obstacle); an active red
+    ship within ``capture_radius`` of an active blue ship is captured; then the task events — breach of the zone,
+    strike on the escorted ship (``strike_radius``, or a hull touching it), its arrival (``arrival_radius``), an
+    evader's escape. Outcome for blue (red's is the mirror), the first that applies: a team whose ship touched a
+    *neutral* this step has not won — it loses (both: draw); the escorted ship touched by a neutral — draw; breach /
+    strike / escape — loss; both teams out of play — draw; every red ship out of play or arrival — win; every blue
+    ship out of play — loss; time limit — draw (truncation).
 
     ## Rewards
 
@@ -423,8 +413,12 @@ class ColregsTeamEnv(ParallelEnv):
         world.step(self._rudder_cmd.copy(), self._speed_cmd.copy(), cfg.dt)
         step_energy = self._energy.update(fleet.speed[:len(before)].copy(), fleet.rudder[:len(before)].copy(),
                                           cfg.dt)
-        neutral_hit = self._events(world, layout)
-        self._judge(world, layout, neutral_hit)
+        events = apply_events(world, layout, self._status, self._team_collisions, self._neutral_collisions,
+                              capture_radius=cfg.capture_radius, strike_radius=cfg.strike_radius,
+                              arrival_radius=cfg.arrival_radius, collision_margin=cfg.world.collision_margin)
+        self._outcome, self._reason = judge(events, not self._active_mask("blue").any(),
+                                            not self._active_mask("red").any(),
+                                            world.time >= self.time_limit - 1e-9)
         self._push_frames(first=False)
         obs = self._observations(self.learning_team)
         rewards, infos = self._rewards(world, layout, before, prev_speed, step_energy)
@@ -604,87 +598,6 @@ class ColregsTeamEnv(ParallelEnv):
         if r in self._observers:
             self._observers[r].speed_cmd_frac = float(a[1])
 
-    def _events(self, world: World, layout: TeamLayout) -> dict[str, bool]:
-        """Rule steps 1–3 (class docstring); returns which sides touched a neutral this step."""
-        n_team = layout.n_blue + layout.n_red
-        neutral = set(layout.neutrals)
-        hit = {"blue": False, "red": False}
-        self._escorted_touch: str | None = None
-        was_active = [s == "active" for s in self._status]
-        for i, j in world.collided_pairs:
-            for a, b in ((i, j), (j, i)):
-                if a < n_team and was_active[a]:
-                    self._team_collisions[a] += 1
-                    self._status[a] = "collided"
-                    if b in neutral:
-                        self._neutral_collisions[a] += 1
-                        hit["blue" if a < layout.n_blue else "red"] = True
-                    if layout.escorted is not None and b == layout.escorted:
-                        self._escorted_touch = "blue" if a < layout.n_blue else "red"
-        grounded, off = world.ship_grounded, world.ship_out_of_area
-        for r in range(n_team):
-            if self._status[r] == "active" and grounded[r]:
-                self._status[r] = "grounded"
-            elif self._status[r] == "active" and off[r]:
-                self._status[r] = "out_of_area"
-        pos = world.fleet.position
-        blue = [r for r in layout.blue if self._status[r] == "active"]
-        red = [r for r in layout.red if self._status[r] == "active"]
-        if blue:
-            for r in red:
-                if float(np.min(np.hypot(*(pos[blue] - pos[r]).T))) <= self.config.capture_radius:
-                    self._status[r] = "captured"
-        self._task_event = ""
-        red = [r for r in layout.red if self._status[r] == "active"]
-        if self.task == "area_defense":
-            if any(float(np.hypot(*(pos[r] - layout.zone_centre))) <= layout.zone_radius for r in red):
-                self._task_event = "zone_breached"
-        elif self.task == "escort":
-            e = layout.escorted
-            if self._escorted_touch is not None or any(
-                    float(np.hypot(*(pos[r] - pos[e]))) <= self.config.strike_radius for r in red):
-                self._task_event = "escorted_struck"
-            elif self._escorted_neutral_contact(world, layout):
-                self._task_event = "escorted_neutral_collision"
-            elif float(np.hypot(*(pos[e] - layout.escorted_goal))) <= self.config.arrival_radius:
-                self._task_event = "escorted_arrived"
-        else:
-            for r in red:
-                if float(np.hypot(*(pos[r] - layout.escape_centre))) >= layout.escape_radius:
-                    self._status[r] = "escaped"
-                    self._task_event = "evader_escaped"
-        return hit
-
-    def _escorted_neutral_contact(self, world: World, layout: TeamLayout) -> bool:
-        """Hull circles of the escorted ship and a neutral touch now (the world tests controlled ships only)."""
-        nr = self._neutral_rows
-        if not len(nr):
-            return False
-        e = layout.escorted
-        pos, lengths = world.fleet.position, world.lengths
-        d = np.hypot(*(pos[nr] - pos[e]).T)
-        return bool(np.any(d < 0.5 * (lengths[nr] + lengths[e]) + self.config.world.collision_margin))
-
-    def _judge(self, world: World, layout: TeamLayout, neutral_hit: dict[str, bool]) -> None:
-        """Rule step 4 (class docstring): the outcome from blue's point of view."""
-        blue_out = not self._active_mask("blue").any()
-        red_out = not self._active_mask("red").any()
-        if neutral_hit["blue"] or neutral_hit["red"]:
-            out = "draw" if neutral_hit["blue"] and neutral_hit["red"] else "loss" if neutral_hit["blue"] else "win"
-            self._outcome, self._reason = out, "neutral_collision"
-        elif self._task_event == "escorted_neutral_collision":
-            self._outcome, self._reason = "draw", self._task_event
-        elif self._task_event in ("zone_breached", "escorted_struck", "evader_escaped"):
-            self._outcome, self._reason = "loss", self._task_event
-        elif blue_out and red_out:
-            self._outcome, self._reason = "draw", "both_out"
-        elif red_out or self._task_event == "escorted_arrived":
-            self._outcome, self._reason = "win", self._task_event or "opponents_out"
-        elif blue_out:
-            self._outcome, self._reason = "loss", "team_out"
-        elif world.time >= self.time_limit - 1e-9:
-            self._outcome, self._reason = "draw", "time_limit"
-
     def _objective_distance(self, pos: np.ndarray, r: int, active: dict[str, np.ndarray]) -> float:
         """The task distance of team ship ``r`` whose decrease the efficiency term pays (class docstring)."""
         layout = self._require()[1]
@@ -704,8 +617,8 @@ class ColregsTeamEnv(ParallelEnv):
         own = self.learning_team
         rows = layout.side_rows(own)
         opp = layout.side_rows(self.opponent_team)
-        removed = sum(before[r] == "active" and self._status[r] in _LOST for r in opp)
-        lost = sum(before[r] == "active" and self._status[r] in _LOST for r in rows)
+        removed = sum(before[r] == "active" and self._status[r] in LOST_STATUSES for r in opp)
+        lost = sum(before[r] == "active" and self._status[r] in LOST_STATUSES for r in rows)
         shared = cfg.c_capture * (removed - lost)
         result = self.outcome(own)
         if result == "win":

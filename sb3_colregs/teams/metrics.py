@@ -20,7 +20,7 @@ from typing import Any
 from sb3_colregs.colregs import EpisodeCompliance
 from sb3_colregs.envs.metrics import pooled_compliance_rate, pooled_compliance_score
 
-__all__ = ["TeamEpisodeMetrics", "outcome_rates", "team_episode_metrics", "wilson_interval"]
+__all__ = ["LOST_STATUSES", "TeamEpisodeMetrics", "outcome_rates", "team_episode_metrics", "wilson_interval"]
 
 
 @dataclass
@@ -80,7 +80,8 @@ class TeamEpisodeMetrics:
         return asdict(self)
 
 
-_LOST = ("captured", "collided", "grounded", "out_of_area")
+#: Statuses of a ship put out of play against its team's will (an evader's escape is not one).
+LOST_STATUSES: tuple[str, ...] = ("captured", "collided", "grounded", "out_of_area")
 
 
 def team_episode_metrics(
@@ -114,7 +115,8 @@ def team_episode_metrics(
     return TeamEpisodeMetrics(
         task=task, learning_team=learning_team, outcome=outcome, reason=reason, duration_s=float(duration_s),
         win=outcome == "win", loss=outcome == "loss", draw=outcome == "draw", n_team=len(agents),
-        team_lost=sum(s in _LOST for s in status), opponents_out=sum(s in _LOST for s in opponent_status),
+        team_lost=sum(s in LOST_STATUSES for s in status),
+        opponents_out=sum(s in LOST_STATUSES for s in opponent_status),
         collisions=sum(int(c > 0) for c in team_collisions),
         neutral_collisions=sum(int(c > 0) for c in neutral_collisions),
         opponent_neutral_collisions=int(opponent_neutral_collisions),
