@@ -37,6 +37,8 @@ LAYERS: dict[str, int] = {
     "teams": 7,
     "tesac": 8,
     "control": 9,
+    # Team training stands on TE-SAC and the team tasks, beside control; neither imports the other.
+    "teams_training": 9,
     "evaluation": 10,
     "training": 11,
     # command-line modules
@@ -46,6 +48,8 @@ LAYERS: dict[str, int] = {
     "zoo": 12,
     "rollout": 12,
     "plot_training": 12,
+    "train_team": 12,
+    "evaluate_team": 12,
 }
 
 

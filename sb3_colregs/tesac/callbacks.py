@@ -12,8 +12,11 @@ Phases (Table 4), each advancing automatically when its criterion holds on an ev
    the rules from (README, stage 2), hence a stage where every episode has them. The test suites stay out of
    training: the 22 Imazu cases are fixed geometries of their own generator and ``ColregsCrossing-v0`` episodes
    come from the crossing generator, neither of which the curriculum uses;
-4. and later: the adversarial phases (adversary pool, meta-learning) are not part of this release: the curriculum
-   ends after the encounter stage and keeps training on its scenario.
+4. and later: the adversarial phases of Table 4 — 2 v 2 until the win rate exceeds 80 %, then the full N v M —
+   run on the team env, whose observation (graph window plus ``kind`` and ``task`` keys) differs from the
+   single-ship one, so a team run is a run of its own: ``sb3_colregs.teams_training.curriculum`` (layer 9) has
+   its phases (``TEAM_PHASES``) and a :class:`CurriculumCallback` subclass that evaluates the ``win_rate`` metrics
+   and rebuilds the team env with the next phase's sizes. Meta-learning is not part of this release.
 
 A phase's criterion is one comparison (``metric op threshold``) plus any number of further ones (``also``), all of
 which must hold.
@@ -50,7 +53,10 @@ _OPS: dict[str, Callable[[float, float], bool]] = {
     ">=": operator.ge,
     "<=": operator.le,
 }
-METRICS = ("success_rate", "collision_rate", "grounding_rate", "timeout_rate", "compliance_rate", "mean_reward")
+#: Criterion metrics: the single-ship evaluation's (:func:`evaluate_episodes`) and the team tasks' outcome rates
+#: (``win_rate``, ``loss_rate``, ``draw_rate``; ``sb3_colregs.teams_training.curriculum`` evaluates those).
+METRICS = ("success_rate", "collision_rate", "grounding_rate", "timeout_rate", "compliance_rate", "mean_reward",
+           "win_rate", "loss_rate", "draw_rate")
 
 
 @dataclass(frozen=True)
@@ -204,10 +210,16 @@ class CurriculumCallback(BaseCallback):
         self.training_env.env_method("set_scenario", phase.scenario, phase.scenario_kwargs)
         self.eval_env.env_method("set_scenario", phase.scenario, phase.scenario_kwargs)
 
+    def evaluate(self) -> dict[str, float]:
+        """One evaluation of the current model: the criterion metrics (:func:`evaluate_episodes` here; a team
+        curriculum evaluates win rates instead)."""
+        results, _ = evaluate_episodes(self.model, self.eval_env, self.n_eval_episodes, self.deterministic)
+        return results
+
     def _on_step(self) -> bool:
         if self.n_calls % self.eval_freq != 0:
             return True
-        results, _ = evaluate_episodes(self.model, self.eval_env, self.n_eval_episodes, self.deterministic)
+        results = self.evaluate()
         phase = self.phase
         record = {"timesteps": int(self.num_timesteps), "phase": phase.name, **results}
         for key, value in results.items():

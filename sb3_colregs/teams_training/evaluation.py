@@ -1,0 +1,113 @@
+"""Evaluate a team policy against named opponents: win / loss / draw with 95 % Wilson intervals.
+
+:func:`evaluate_team` plays ``n_episodes`` seeded episodes per opponent (episode i of every opponent and every
+learner has the reset seed ``seed + i``, so the layouts are the same for all of them) with the learning team
+driven by a *team policy* (the interface of :mod:`sb3_colregs.teams.view`): a learned model
+(:class:`~sb3_colregs.teams_training.snapshot.SnapshotPolicy`), a heuristic of the learning side, or
+:class:`RandomTeamPolicy`, the baseline of uniform random actions. Per opponent it returns the outcome rates of
+:func:`~sb3_colregs.teams.metrics.outcome_rates` plus the means of the team metrics (collisions, neutral
+collisions, COLREGs compliance towards neutrals pooled over the episodes, energy, return).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from sb3_colregs.envs.metrics import pooled_compliance_rate
+from sb3_colregs.teams import make_heuristic, make_team_env
+from sb3_colregs.teams.metrics import outcome_rates
+from sb3_colregs.teams.view import TeamView
+
+__all__ = ["RandomTeamPolicy", "evaluate_team", "learner_policy"]
+
+
+class RandomTeamPolicy:
+    """Uniform random actions in [−1, 1]² for every ship (the random baseline), from its own generator.
+
+    :param seed: seed of its generator (reset at every episode start from ``seed`` and the episode count, so that
+        an evaluation repeats).
+    """
+
+    def __init__(self, seed: int = 0) -> None:
+        self.seed = seed
+        self._episode = 0
+        self._rng = np.random.default_rng(seed)
+
+    def reset(self, view: TeamView, rng: np.random.Generator) -> None:
+        self._rng = np.random.default_rng((self.seed, self._episode))
+        self._episode += 1
+
+    def act(self, view: TeamView, rng: np.random.Generator) -> dict[str, np.ndarray]:
+        return {a: self._rng.uniform(-1.0, 1.0, 2) for a in view.agents}
+
+
+def learner_policy(spec: str, seed: int = 0) -> Any:
+    """A learning-side team policy from a spec: ``"random"``, a heuristic name, or a path to a model zip."""
+    if spec == "random":
+        return RandomTeamPolicy(seed)
+    if spec.endswith(".zip"):
+        from sb3_colregs.teams_training.snapshot import SnapshotPolicy
+
+        return SnapshotPolicy.load(spec)
+    return make_heuristic(spec)
+
+
+def evaluate_team(learner: Any, task: str, opponents: Sequence[str], n_episodes: int, seed: int = 0,
+                  **env_kwargs: Any) -> dict[str, dict[str, Any]]:
+    """Outcome rates and team metrics of ``learner`` against each opponent (module docstring).
+
+    :param learner: a team policy of the learning side (``act(view, rng)``, optional ``reset``).
+    :param task: a team task or registered id.
+    :param opponents: heuristic names (or anything :meth:`ColregsTeamEnv.set_opponent` takes) of the other side.
+    :param n_episodes: episodes per opponent, >= 1.
+    :param seed: reset seed of episode 0.
+    :param env_kwargs: further :func:`~sb3_colregs.teams.make_team_env` options.
+    :return: per opponent name: ``outcome_rates`` keys (``n``, ``win``, ``loss``, ``draw``), ``reasons`` (count per
+        end reason), ``collision_episodes`` (episodes with a learning-team collision), ``n_encounters`` and
+        ``n_compliant`` (COLREGs encounters with neutrals, summed over the team and the episodes) and ``means``
+        (collisions, neutral collisions, energy, return per episode; compliance pooled).
+    :raises ValueError: for a bad ``n_episodes`` or a learner without ``act``.
+    """
+    if isinstance(n_episodes, bool) or not isinstance(n_episodes, int) or n_episodes < 1:
+        raise ValueError(f"n_episodes: must be an int >= 1, got {n_episodes!r}")
+    if not callable(getattr(learner, "act", None)):
+        raise ValueError(f"learner: must have act(view, rng), got {learner!r}")
+    results: dict[str, dict[str, Any]] = {}
+    for opponent in opponents:
+        env = make_team_env(task, opponent=opponent, **env_kwargs)
+        episodes = []
+        for i in range(n_episodes):
+            env.reset(seed=seed + i)
+            rng = np.random.default_rng((seed, i))
+            side = env.learning_team
+            if callable(getattr(learner, "reset", None)):
+                learner.reset(env.team_view(side), rng)
+            info: dict[str, Any] = {}
+            while env.agents:
+                actions = learner.act(env.team_view(side), rng)
+                _, _, _, _, infos = env.step(actions)
+                info = next(iter(infos.values()))
+            episodes.append(info["episode_metrics"])
+        name = opponent if isinstance(opponent, str) else type(opponent).__name__
+        res = outcome_rates(episodes)
+        reasons: dict[str, int] = {}
+        for ep in episodes:
+            reasons[ep["reason"]] = reasons.get(ep["reason"], 0) + 1
+        compliance = pooled_compliance_rate(episodes)
+        res["reasons"] = reasons
+        res["collision_episodes"] = sum(ep["collisions"] > 0 for ep in episodes)
+        res["n_encounters"] = sum(ep["n_encounters"] for ep in episodes)
+        res["n_compliant"] = sum(ep["n_compliant"] for ep in episodes)
+        res["means"] = {
+            "collisions": float(np.mean([ep["collisions"] for ep in episodes])),
+            "neutral_collisions": float(np.mean([ep["neutral_collisions"] for ep in episodes])),
+            "energy_mj": float(np.mean([ep["energy_mj"] for ep in episodes])),
+            "episode_return": float(np.mean([ep["episode_return"] for ep in episodes])),
+            "duration_s": float(np.mean([ep["duration_s"] for ep in episodes])),
+            "compliance_rate": compliance,
+        }
+        results[name] = res
+    return results

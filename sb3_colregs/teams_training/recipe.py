@@ -1,0 +1,203 @@
+"""The team training recipe: one TE-SAC policy shared by the learning team, opponents from the adversary pool.
+
+:func:`train_team` builds the :class:`~sb3_colregs.teams_training.vec_env.TeamVecEnv` (one column per learning
+agent: parameter sharing), an :class:`~sb3_colregs.teams.pool.AdversaryPool` of heuristics in
+``<out>/pool`` (or the pool already there: a resumed run keeps its pool), the
+:class:`~sb3_colregs.teams_training.pool_callback.AdversaryPoolCallback`, and a TE-SAC with the
+:class:`~sb3_colregs.teams_training.extractor.TeamFeaturesExtractor` and prioritised frame replay; checkpoints go
+to ``<out>/checkpoints`` as it trains and the final model to ``<out>/model.zip``.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from sb3_colregs.nn.presets import sac_kwargs
+from sb3_colregs.teams.pool import AdversaryPool
+from sb3_colregs.teams_training.extractor import TeamFeaturesExtractor
+from sb3_colregs.teams_training.vec_env import TeamVecEnv, team_vec_env
+
+__all__ = ["TEAM_SAC_DEFAULTS", "fresh_replay_buffer", "team_sac_kwargs", "train_team", "train_team_curriculum"]
+
+#: TE-SAC settings of a team run besides the preset's (as ``hyperparams/tesac.yml``'s default entry: one
+#: gradient step per 2 vector steps, the low target entropy that lets a USV hold a course).
+TEAM_SAC_DEFAULTS: dict[str, Any] = {
+    "learning_starts": 1000,
+    "train_freq": 2,
+    "gradient_steps": 1,
+    "prioritized_replay": True,
+    "target_entropy": -6.0,
+    "ent_coef": "auto_0.01",
+}
+
+
+def team_sac_kwargs(preset: str = "cpu", **overrides: Any) -> dict[str, Any]:
+    """TESAC keyword arguments for a team env: the preset, :data:`TEAM_SAC_DEFAULTS`, the team extractor.
+
+    :param preset: a preset of :mod:`sb3_colregs.nn.presets`.
+    :param overrides: TESAC arguments that replace these.
+    """
+    kwargs = sac_kwargs(preset)
+    kwargs.update(TEAM_SAC_DEFAULTS)
+    kwargs["policy_kwargs"]["features_extractor_class"] = TeamFeaturesExtractor
+    kwargs.update(overrides)
+    return kwargs
+
+
+def train_team(
+    task: str,
+    out: str | Path,
+    total_timesteps: int,
+    opponents: Sequence[str],
+    seed: int = 0,
+    preset: str = "cpu",
+    n_copies: int = 1,
+    checkpoint_freq: int = 5000,
+    snapshot_freq: int = 0,
+    pfsp_p: float = 2.0,
+    pfsp_floor: float = 0.05,
+    env_kwargs: dict[str, Any] | None = None,
+    sac_overrides: dict[str, Any] | None = None,
+    verbose: int = 1,
+) -> Any:
+    """Train a TE-SAC team against a pool of heuristics (module docstring).
+
+    :param task: a team task or registered id (e.g. ``"ColregsAreaDefense2v2-v0"``).
+    :param out: run folder.
+    :param total_timesteps: SB3 timesteps (one per column per vector step: agent transitions).
+    :param opponents: the heuristics of the pool (names of :mod:`sb3_colregs.teams.heuristics`).
+    :param seed: seed of the env, the model and the pool's picks.
+    :param preset: network preset.
+    :param n_copies: env copies.
+    :param checkpoint_freq: save ``checkpoints/team_<t>_steps.zip`` every this many vector steps.
+    :param snapshot_freq: add a snapshot of the learner to the pool every this many timesteps (0: never).
+    :param pfsp_p: PFSP exponent.
+    :param pfsp_floor: PFSP weight floor.
+    :param env_kwargs: further :func:`~sb3_colregs.teams.make_team_env` options.
+    :param sac_overrides: TESAC arguments over :func:`team_sac_kwargs`.
+    :param verbose: SB3 verbosity.
+    :return: the trained model.
+    """
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
+    from stable_baselines3.common.logger import configure
+
+    from sb3_colregs.teams_training.pool_callback import AdversaryPoolCallback
+    from sb3_colregs.tesac import TESAC
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    venv: TeamVecEnv = team_vec_env(task, n_copies, seed=seed, **(env_kwargs or {}))
+    side = venv.team_envs[0].opponent_team
+    pool_dir = out / "pool"
+    if (pool_dir / "pool.json").is_file():
+        pool = AdversaryPool.load(pool_dir)
+    else:
+        pool = AdversaryPool(pool_dir, p=pfsp_p, floor=pfsp_floor, seed=seed)
+        for name in opponents:
+            pool.add_heuristic(name, side)
+    pool_cb = AdversaryPoolCallback(pool, snapshot_freq=snapshot_freq, verbose=verbose)
+    pool_cb.attach(venv)
+    model = TESAC("MultiInputPolicy", venv, seed=seed, verbose=verbose, **team_sac_kwargs(preset, **(sac_overrides
+                                                                                                  or {})))
+    model.set_logger(configure(str(out / "logs"), ["stdout", "csv"] if verbose else ["csv"]))
+    ckpt = CheckpointCallback(checkpoint_freq, str(out / "checkpoints"), name_prefix="team")
+    start = time.perf_counter()
+    model.learn(total_timesteps, callback=CallbackList([pool_cb, ckpt]))
+    model.save(str(out / "model.zip"))
+    card = {"task": task, "total_timesteps": int(total_timesteps), "opponents": list(opponents), "seed": seed,
+            "preset": preset, "n_copies": n_copies, "n_columns": venv.num_envs, "env_kwargs": env_kwargs or {},
+            "sac_overrides": sac_overrides or {}, "training_wall_clock_s": time.perf_counter() - start,
+            "pool_win_rates": pool.win_rates(),
+            "pool_games": {n: m.games for n, m in pool.members.items()}}
+    (out / "run.json").write_text(json.dumps(card, indent=1), encoding="utf-8")
+    return model
+
+
+def _phase_env(curriculum: Any, n_copies: int, seed: int, env_kwargs: dict[str, Any]) -> TeamVecEnv:
+    from sb3_colregs.teams_training.curriculum import phase_sizes
+
+    phase = curriculum.phase
+    fixed = curriculum.opponents(phase)
+    opponent = fixed[0] if fixed else None
+    return team_vec_env(phase.scenario, n_copies, opponent=opponent, seed=seed,
+                        **{**env_kwargs, **phase_sizes(phase)})
+
+
+def fresh_replay_buffer(model: Any) -> None:
+    """Give ``model`` an empty replay buffer of its class and options for its current ``n_envs`` columns."""
+    model.replay_buffer = model.replay_buffer_class(
+        model.buffer_size, model.observation_space, model.action_space, device=model.device, n_envs=model.n_envs,
+        optimize_memory_usage=model.optimize_memory_usage, **model.replay_buffer_kwargs)
+
+
+def train_team_curriculum(
+    out: str | Path,
+    total_timesteps: int,
+    curriculum: Any,
+    opponents: Sequence[str],
+    seed: int = 0,
+    preset: str = "cpu",
+    n_copies: int = 1,
+    pfsp_p: float = 2.0,
+    pfsp_floor: float = 0.05,
+    env_kwargs: dict[str, Any] | None = None,
+    sac_overrides: dict[str, Any] | None = None,
+    verbose: int = 0,
+) -> Any:
+    """Train a TE-SAC team through the team curriculum (:mod:`sb3_colregs.teams_training.curriculum`).
+
+    Each phase trains on an env built for it (its sizes; its fixed opponents, or the adversary pool of
+    ``opponents`` in ``<out>/pool``). When ``curriculum`` advances it stops ``learn``; the env of the next phase
+    replaces the old one (``n_envs`` follows the number of agents), the model gets a fresh replay buffer
+    (:func:`fresh_replay_buffer`) and ``learn`` goes on with the step count kept, until ``total_timesteps``.
+
+    :param out: run folder.
+    :param total_timesteps: timesteps over all phases.
+    :param curriculum: a :class:`~sb3_colregs.teams_training.curriculum.TeamCurriculumCallback`.
+    :param opponents: heuristics of the pool (the phases without fixed opponents).
+    :param seed: seed of the envs, the model and the pool.
+    :param preset: network preset.
+    :param n_copies: env copies.
+    :param pfsp_p: PFSP exponent.
+    :param pfsp_floor: PFSP weight floor.
+    :param env_kwargs: further :func:`~sb3_colregs.teams.make_team_env` options (every phase).
+    :param sac_overrides: TESAC arguments over :func:`team_sac_kwargs`.
+    :param verbose: SB3 verbosity.
+    :return: the model; ``curriculum.history`` has the evaluations.
+    """
+    from stable_baselines3.common.callbacks import CallbackList
+
+    from sb3_colregs.teams_training.pool_callback import AdversaryPoolCallback
+    from sb3_colregs.tesac import TESAC
+
+    out = Path(out)
+    env_kwargs = dict(env_kwargs or {})
+    venv = _phase_env(curriculum, n_copies, seed, env_kwargs)
+    pool = AdversaryPool(out / "pool", p=pfsp_p, floor=pfsp_floor, seed=seed)
+    side = venv.team_envs[0].opponent_team
+    for name in opponents:
+        pool.add_heuristic(name, side)
+    pool_cb = AdversaryPoolCallback(pool, verbose=verbose)
+    model = TESAC("MultiInputPolicy", venv, seed=seed, verbose=verbose,
+                  **team_sac_kwargs(preset, **(sac_overrides or {})))
+    curriculum.built_index = curriculum.phase_index
+    while model.num_timesteps < total_timesteps:
+        uses_pool = curriculum.opponents() is None
+        if uses_pool:
+            pool_cb.attach(venv)
+        callbacks = [curriculum, *([pool_cb] if uses_pool else [])]
+        model.learn(total_timesteps - model.num_timesteps, callback=CallbackList(callbacks),
+                    reset_num_timesteps=False)
+        if not curriculum.pending:
+            break
+        venv.close()
+        venv = _phase_env(curriculum, n_copies, seed + model.num_timesteps, env_kwargs)
+        model.n_envs = venv.num_envs  # SB3's set_env keeps n_envs; a phase changes the number of agents
+        model.set_env(venv)
+        fresh_replay_buffer(model)
+        curriculum.built_index = curriculum.phase_index
+    return model

@@ -1,0 +1,44 @@
+"""Train a TE-SAC team against the adversary pool: ``python -m sb3_colregs.train_team --task ... --out ...``.
+
+A thin command line over :func:`sb3_colregs.teams_training.train_team` (README, "Team training").
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from collections.abc import Sequence
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m sb3_colregs.train_team", description=__doc__)
+    parser.add_argument("--task", default="ColregsAreaDefense2v2-v0", help="team task or registered id")
+    parser.add_argument("--out", required=True, help="run folder (a folder with a pool/ resumes that pool)")
+    parser.add_argument("--n-timesteps", type=int, default=60_000, help="timesteps (agent transitions)")
+    parser.add_argument("--opponents", nargs="+", default=["direct_rush", "split_rush", "evasive"],
+                        help="heuristics of the pool")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--preset", default="cpu")
+    parser.add_argument("--n-copies", type=int, default=1)
+    parser.add_argument("--checkpoint-freq", type=int, default=2500, help="vector steps between checkpoints")
+    parser.add_argument("--snapshot-freq", type=int, default=0, help="timesteps between learner snapshots")
+    parser.add_argument("--pfsp-p", type=float, default=2.0)
+    parser.add_argument("--pfsp-floor", type=float, default=0.05)
+    parser.add_argument("--env-kwargs", type=json.loads, default={}, help="JSON: make_team_env options")
+    parser.add_argument("--sac-kwargs", type=json.loads, default={}, help="JSON: TESAC options")
+    parser.add_argument("--threads", type=int, default=1, help="torch intra-op threads")
+    args = parser.parse_args(argv)
+
+    import torch
+
+    from sb3_colregs.teams_training import train_team
+
+    torch.set_num_threads(args.threads)
+    train_team(args.task, args.out, args.n_timesteps, args.opponents, seed=args.seed, preset=args.preset,
+               n_copies=args.n_copies, checkpoint_freq=args.checkpoint_freq, snapshot_freq=args.snapshot_freq,
+               pfsp_p=args.pfsp_p, pfsp_floor=args.pfsp_floor, env_kwargs=args.env_kwargs,
+               sac_overrides=args.sac_kwargs)
+
+
+if __name__ == "__main__":
+    main()
