@@ -30,6 +30,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_colregs.teams.pool import AdversaryPool, PoolMember
 from sb3_colregs.teams_training.snapshot import SnapshotPolicy
+from sb3_colregs.teams_training.vec_env import TeamVecEnv
 
 __all__ = ["AdversaryPoolCallback"]
 
@@ -87,11 +88,19 @@ class AdversaryPoolCallback(BaseCallback):
             env.set_source(self)
 
     # ------------------------------------------------------------------ SB3 hooks
+    @property
+    def team_vec_env(self) -> TeamVecEnv:
+        """The :class:`TeamVecEnv` under the training env (through any ``VecEnvWrapper``)."""
+        env = self.training_env
+        while not isinstance(env, TeamVecEnv):
+            if not hasattr(env, "venv"):
+                raise ValueError("training_env: must be a TeamVecEnv (sb3_colregs.teams_training.team_vec_env), "
+                                 "possibly wrapped")
+            env = env.venv
+        return env
+
     def _init_callback(self) -> None:
-        envs = getattr(self.training_env, "team_envs", None)
-        if envs is None:
-            raise ValueError("training_env: must be a TeamVecEnv (sb3_colregs.teams_training.team_vec_env)")
-        for env in envs:
+        for env in self.team_vec_env.team_envs:
             if env.source is not self:
                 env.set_source(self)
         t = int(self.num_timesteps)
@@ -105,7 +114,7 @@ class AdversaryPoolCallback(BaseCallback):
 
     def _on_step(self) -> bool:
         infos, dones = self.locals["infos"], self.locals["dones"]
-        n_agents = self.training_env.n_agents
+        n_agents = self.team_vec_env.n_agents
         changed = False
         for col in range(0, len(dones), n_agents):  # one record per copy: its first column
             if not dones[col]:
@@ -166,7 +175,7 @@ class AdversaryPoolCallback(BaseCallback):
         self.nemesis_fn(learner, tmp)
         os.replace(tmp, directory / f"{name}.zip")
         learner.unlink()
-        side = self.training_env.team_envs[0].opponent_team
+        side = self.team_vec_env.team_envs[0].opponent_team
         member = self.pool.add(PoolMember(name, "nemesis", f"{name}.zip", side, t))
         if self.verbose:
             print(f"[pool] t={t} added {name} (best response to the learner)")
