@@ -130,26 +130,36 @@ def test_env_method_reaches_every_copy():
 
 
 def test_team_extractor_is_te_extractor_on_merged_keys():
-    env = make_team_env("area_defense", **SIZES, **KW)
-    obs, _ = env.reset(seed=1)
-    for _ in range(3):
-        obs, *_ = env.step({a: np.array([0.3, 0.5]) for a in env.agents})
-    space = env.observation_space(env.agents[0])
+    obs_of = {}
+    for layout in ("keys", "packed"):
+        env = make_team_env("area_defense", observation=layout, **SIZES, **KW)
+        obs, _ = env.reset(seed=1)
+        for _ in range(3):
+            obs, *_ = env.step({a: np.array([0.3, 0.5]) for a in env.agents})
+        obs_of[layout] = (env.observation_space(env.agents[0]), obs, list(env.agents))
+    space, obs, agents = obs_of["keys"]
     kwargs = get_preset("cpu")["features_extractor_kwargs"]
     th.manual_seed(0)
     team = TeamFeaturesExtractor(space, **kwargs)
     plain = TEFeaturesExtractor(_merged_space(space), **kwargs)
     plain.load_state_dict(team.state_dict())
-    batch = {k: th.as_tensor(np.stack([obs[a][k] for a in env.agents])) for k in space.spaces}
+    batch = {k: th.as_tensor(np.stack([obs[a][k] for a in agents])) for k in space.spaces}
     merged = {k: v for k, v in batch.items() if k not in ("kind", "task")}
     merged["nodes"] = th.cat([batch["nodes"], batch["kind"]], -1)
     merged["ego"] = th.cat([batch["ego"], batch["task"]], -1)
+    packed_space, packed_obs, _ = obs_of["packed"]
+    packed = TeamFeaturesExtractor(packed_space, **kwargs)
+    packed.load_state_dict(team.state_dict())
+    packed_batch = {k: th.as_tensor(np.stack([packed_obs[a][k] for a in agents])) for k in packed_space.spaces}
     with th.no_grad():
-        th.testing.assert_close(team(batch), plain(merged), rtol=0, atol=0)
+        features = team(batch)
+        th.testing.assert_close(features, plain(merged), rtol=0, atol=0)
+        # The env's packed layout (same columns, same order) gives the same features with the same weights.
+        th.testing.assert_close(packed(packed_batch), features, rtol=0, atol=0)
         # The node kinds reach the features: a teammate seen as an opponent changes them.
         swapped = dict(batch)
         swapped["kind"] = batch["kind"][..., [0, 2, 1, 3, 4, 5]]
-        assert not th.allclose(team(batch), team(swapped))
+        assert not th.allclose(features, team(swapped))
 
 
 def test_snapshot_member_acts_as_the_saved_models_predict(tmp_path):
