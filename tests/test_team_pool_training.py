@@ -55,6 +55,8 @@ def test_pool_callback_picks_records_logs_and_snapshots(tmp_path):
         assert pool.members[name].recent == replay.members[name].recent
         if pool.members[name].games:
             assert model.logger.name_to_value[f"pool/win_rate/{name}"] == pool.members[name].win_rate
+    logged = {k[len("pool/prob/"):]: v for k, v in model.logger.name_to_value.items() if k.startswith("pool/prob/")}
+    assert set(logged) <= set(pool.names) and sum(logged.values()) == pytest.approx(1.0)
     # The snapshot at 200 steps is a member on disk, and the manifest on disk is the pool.
     assert "snapshot_200" in pool and (tmp_path / "pool" / "snapshot_200.zip").is_file()
     loaded = AdversaryPool.load(tmp_path / "pool")

@@ -124,13 +124,13 @@ class AdversaryPoolCallback(BaseCallback):
             if name is None or name not in self.pool or outcome is None:
                 continue
             self.pool.record(name, outcome)
-            member = self.pool.members[name]
-            self.logger.record(f"pool/win_rate/{name}", member.win_rate)
-            self.logger.record(f"pool/games/{name}", member.games)
             changed = True
-        if changed:
-            for name, prob in self.pool.probabilities().items():
-                self.logger.record(f"pool/prob/{name}", prob)
+        if changed:  # every member's numbers, so that each logged row has the whole pool
+            probs = self.pool.probabilities()
+            for name, member in self.pool.members.items():
+                self.logger.record(f"pool/win_rate/{name}", member.win_rate)
+                self.logger.record(f"pool/games/{name}", member.games)
+                self.logger.record(f"pool/prob/{name}", probs[name])
         t = int(self.num_timesteps)
         if self.snapshot_freq and t >= self._next_snapshot:
             self._next_snapshot += self.snapshot_freq
