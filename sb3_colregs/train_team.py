@@ -27,13 +27,26 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("--env-kwargs", type=json.loads, default={}, help="JSON: make_team_env options")
     parser.add_argument("--sac-kwargs", type=json.loads, default={}, help="JSON: TESAC options")
     parser.add_argument("--threads", type=int, default=1, help="torch intra-op threads")
+    parser.add_argument("--curriculum", action="store_true",
+                        help="team curriculum phases 2-4 (--task is then a task name, e.g. area_defense)")
+    parser.add_argument("--eval-freq", type=int, default=5000, help="curriculum: vector steps between evaluations")
+    parser.add_argument("--eval-episodes", type=int, default=5, help="curriculum: episodes per eval opponent")
     args = parser.parse_args(argv)
 
     import torch
 
-    from sb3_colregs.teams_training import train_team
+    from sb3_colregs.teams_training import TeamCurriculumCallback, team_phases, train_team, train_team_curriculum
 
     torch.set_num_threads(args.threads)
+    if args.curriculum:
+        curriculum = TeamCurriculumCallback(team_phases(args.task), eval_opponents=args.opponents,
+                                            eval_freq=args.eval_freq, n_eval_episodes=args.eval_episodes,
+                                            env_kwargs=args.env_kwargs, log_path=args.out)
+        train_team_curriculum(args.out, args.n_timesteps, curriculum, args.opponents, seed=args.seed,
+                              preset=args.preset, n_copies=args.n_copies, checkpoint_freq=args.checkpoint_freq,
+                              pfsp_p=args.pfsp_p, pfsp_floor=args.pfsp_floor, env_kwargs=args.env_kwargs,
+                              sac_overrides=args.sac_kwargs, verbose=1)
+        return
     train_team(args.task, args.out, args.n_timesteps, args.opponents, seed=args.seed, preset=args.preset,
                n_copies=args.n_copies, checkpoint_freq=args.checkpoint_freq, snapshot_freq=args.snapshot_freq,
                pfsp_p=args.pfsp_p, pfsp_floor=args.pfsp_floor, env_kwargs=args.env_kwargs,

@@ -142,6 +142,7 @@ def train_team_curriculum(
     seed: int = 0,
     preset: str = "cpu",
     n_copies: int = 1,
+    checkpoint_freq: int = 5000,
     pfsp_p: float = 2.0,
     pfsp_floor: float = 0.05,
     env_kwargs: dict[str, Any] | None = None,
@@ -162,19 +163,22 @@ def train_team_curriculum(
     :param seed: seed of the envs, the model and the pool.
     :param preset: network preset.
     :param n_copies: env copies.
+    :param checkpoint_freq: save ``checkpoints/team_<t>_steps.zip`` every this many vector steps.
     :param pfsp_p: PFSP exponent.
     :param pfsp_floor: PFSP weight floor.
     :param env_kwargs: further :func:`~sb3_colregs.teams.make_team_env` options (every phase).
     :param sac_overrides: TESAC arguments over :func:`team_sac_kwargs`.
     :param verbose: SB3 verbosity.
-    :return: the model; ``curriculum.history`` has the evaluations.
+    :return: the model (also saved as ``<out>/model.zip``); ``curriculum.history`` has the evaluations.
     """
-    from stable_baselines3.common.callbacks import CallbackList
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
+    from stable_baselines3.common.logger import configure
 
     from sb3_colregs.teams_training.pool_callback import AdversaryPoolCallback
     from sb3_colregs.tesac import TESAC
 
     out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
     env_kwargs = dict(env_kwargs or {})
     venv = _phase_env(curriculum, n_copies, seed, env_kwargs)
     pool = AdversaryPool(out / "pool", p=pfsp_p, floor=pfsp_floor, seed=seed)
@@ -184,12 +188,14 @@ def train_team_curriculum(
     pool_cb = AdversaryPoolCallback(pool, verbose=verbose)
     model = TESAC("MultiInputPolicy", venv, seed=seed, verbose=verbose,
                   **team_sac_kwargs(preset, **(sac_overrides or {})))
+    model.set_logger(configure(str(out / "logs"), ["stdout", "csv"] if verbose else ["csv"]))
+    ckpt = CheckpointCallback(checkpoint_freq, str(out / "checkpoints"), name_prefix="team")
     curriculum.built_index = curriculum.phase_index
     while model.num_timesteps < total_timesteps:
         uses_pool = curriculum.opponents() is None
         if uses_pool:
             pool_cb.attach(venv)
-        callbacks = [curriculum, *([pool_cb] if uses_pool else [])]
+        callbacks = [curriculum, ckpt, *([pool_cb] if uses_pool else [])]
         model.learn(total_timesteps - model.num_timesteps, callback=CallbackList(callbacks),
                     reset_num_timesteps=False)
         if not curriculum.pending:
@@ -200,4 +206,5 @@ def train_team_curriculum(
         model.set_env(venv)
         fresh_replay_buffer(model)
         curriculum.built_index = curriculum.phase_index
+    model.save(str(out / "model.zip"))
     return model
