@@ -18,6 +18,7 @@ from sb3_colregs.teams_training import (
     SnapshotPolicy,
     TeamCurriculumCallback,
     evaluate_team,
+    strategy_degradation,
     team_phases,
     team_sac_kwargs,
     team_vec_env,
@@ -143,3 +144,15 @@ def test_evaluate_team_counts_and_intervals():
             assert res[o]["ci95"] == list(wilson_interval(res[o]["k"], 3))
     with pytest.raises(ValueError, match="n_episodes"):
         evaluate_team(RandomTeamPolicy(), "area_defense", ["direct_rush"], 0)
+
+
+def test_strategy_degradation_by_hand():
+    def res(k, n):
+        return {"n": n, "win": {"k": k}}
+
+    results = {"a": res(8, 10), "b": res(4, 10), "held": res(3, 20)}
+    d = strategy_degradation(results, ["a", "b"], ["held"])
+    # Seen: 12 / 20 = 0.6; unseen 3 / 20 = 0.15; drop 0.45 = 75 % of 0.6.
+    assert d == pytest.approx({"seen_win_rate": 0.6, "unseen_win_rate": 0.15, "drop": 0.45, "relative": 0.75})
+    with pytest.raises(ValueError, match="unseen"):
+        strategy_degradation(results, ["a"], ["nobody"])

@@ -21,7 +21,7 @@ from sb3_colregs.teams import make_heuristic, make_team_env
 from sb3_colregs.teams.metrics import outcome_rates
 from sb3_colregs.teams.view import TeamView
 
-__all__ = ["RandomTeamPolicy", "evaluate_team", "learner_policy"]
+__all__ = ["RandomTeamPolicy", "evaluate_team", "learner_policy", "strategy_degradation"]
 
 
 class RandomTeamPolicy:
@@ -111,3 +111,26 @@ def evaluate_team(learner: Any, task: str, opponents: Sequence[str], n_episodes:
         }
         results[name] = res
     return results
+
+
+def strategy_degradation(results: dict[str, dict[str, Any]], seen: Sequence[str], unseen: Sequence[str]
+                         ) -> dict[str, float]:
+    """The drop of the win rate against opponents not met in training (the paper's strategy degradation rate).
+
+    Win rates are pooled over the episodes of each group (wins / episodes): ``drop = seen − unseen`` (points of
+    win rate) and ``relative = drop / seen`` (NaN when the seen win rate is 0).
+
+    :param results: an :func:`evaluate_team` result.
+    :param seen: the opponents of the training pool.
+    :param unseen: held-out opponents.
+    :raises ValueError: for an empty group or a name missing from ``results``.
+    """
+    rates = {}
+    for label, names in (("seen", seen), ("unseen", unseen)):
+        missing = [n for n in names if n not in results]
+        if not names or missing:
+            raise ValueError(f"{label}: must name opponents of the results, missing {missing or 'all'}")
+        rates[label] = sum(results[n]["win"]["k"] for n in names) / sum(results[n]["n"] for n in names)
+    drop = rates["seen"] - rates["unseen"]
+    return {"seen_win_rate": rates["seen"], "unseen_win_rate": rates["unseen"], "drop": drop,
+            "relative": drop / rates["seen"] if rates["seen"] > 0 else float("nan")}
