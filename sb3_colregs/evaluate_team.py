@@ -27,10 +27,12 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("--seed", type=int, default=1000, help="reset seed of episode 0 (held out from training)")
     parser.add_argument("--env-kwargs", type=json.loads, default={}, help="JSON: make_team_env options")
     parser.add_argument("--threads", type=int, default=1, help="torch intra-op threads")
+    parser.add_argument("--held-out", nargs="*", default=[],
+                        help="opponents not met in training: prints the strategy degradation against them")
     parser.add_argument("--out", default=None, help="JSON file of the results")
     args = parser.parse_args(argv)
 
-    from sb3_colregs.teams_training.evaluation import evaluate_team, learner_policy
+    from sb3_colregs.teams_training.evaluation import evaluate_team, learner_policy, strategy_degradation
 
     if any(spec.endswith(".zip") for spec in args.learner):
         import torch
@@ -44,6 +46,12 @@ def main(argv: Sequence[str] | None = None) -> None:
         results[spec] = res
         for opp, r in res.items():
             print(f"{Path(spec).name:<28} {opp:<14} {_pct(r['win']):<22} {_pct(r['loss']):<22} {_pct(r['draw']):<22}")
+        seen = [o for o in args.opponents if o not in args.held_out]
+        if args.held_out and seen:
+            d = strategy_degradation(res, seen, args.held_out)
+            res["strategy_degradation"] = d
+            print(f"{Path(spec).name:<28} win rate seen {100 * d['seen_win_rate']:.1f} %, held out "
+                  f"{100 * d['unseen_win_rate']:.1f} %: drop {100 * d['drop']:.1f} points")
     if args.out:
         Path(args.out).parent.mkdir(parents=True, exist_ok=True)
         Path(args.out).write_text(json.dumps({"task": args.task, "episodes": args.episodes, "seed": args.seed,
