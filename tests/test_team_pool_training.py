@@ -140,6 +140,8 @@ def test_evaluate_team_counts_and_intervals():
     for res in a.values():
         assert res["n"] == 3 and sum(res[o]["k"] for o in ("win", "loss", "draw")) == 3
         assert sum(res["reasons"].values()) == 3
+        assert [res["outcomes"].count(o) for o in ("win", "loss", "draw")] == [res[o]["k"] for o in ("win", "loss",
+                                                                                                    "draw")]
         for o in ("win", "loss", "draw"):
             assert res[o]["ci95"] == list(wilson_interval(res[o]["k"], 3))
     with pytest.raises(ValueError, match="n_episodes"):

@@ -65,10 +65,11 @@ def evaluate_team(learner: Any, task: str, opponents: Sequence[str], n_episodes:
     :param n_episodes: episodes per opponent, >= 1.
     :param seed: reset seed of episode 0.
     :param env_kwargs: further :func:`~sb3_colregs.teams.make_team_env` options.
-    :return: per opponent name: ``outcome_rates`` keys (``n``, ``win``, ``loss``, ``draw``), ``reasons`` (count per
-        end reason), ``collision_episodes`` (episodes with a learning-team collision), ``n_encounters`` and
-        ``n_compliant`` (COLREGs encounters with neutrals, summed over the team and the episodes) and ``means``
-        (collisions, neutral collisions, energy, return per episode; compliance pooled).
+    :return: per opponent name: ``outcome_rates`` keys (``n``, ``win``, ``loss``, ``draw``), ``outcomes`` (per
+        episode, in seed order), ``reasons`` (count per end reason), ``collision_episodes`` (episodes with a
+        learning-team collision), ``n_encounters`` and ``n_compliant`` (COLREGs encounters with neutrals, summed
+        over the team and the episodes) and ``means`` (collisions, neutral collisions, energy, return per
+        episode; compliance pooled).
     :raises ValueError: for a bad ``n_episodes`` or a learner without ``act``.
     """
     if isinstance(n_episodes, bool) or not isinstance(n_episodes, int) or n_episodes < 1:
@@ -98,6 +99,7 @@ def evaluate_team(learner: Any, task: str, opponents: Sequence[str], n_episodes:
             reasons[ep["reason"]] = reasons.get(ep["reason"], 0) + 1
         compliance = pooled_compliance_rate(episodes)
         res["reasons"] = reasons
+        res["outcomes"] = [ep["outcome"] for ep in episodes]
         res["collision_episodes"] = sum(ep["collisions"] > 0 for ep in episodes)
         res["n_encounters"] = sum(ep["n_encounters"] for ep in episodes)
         res["n_compliant"] = sum(ep["n_compliant"] for ep in episodes)
