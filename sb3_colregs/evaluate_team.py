@@ -22,7 +22,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m sb3_colregs.evaluate_team", description=__doc__)
     parser.add_argument("--task", default="ColregsAreaDefense2v2-v0", help="team task or registered id")
     parser.add_argument("--learner", nargs="+", required=True, help="model zips, 'random' or heuristic names")
-    parser.add_argument("--opponents", nargs="+", required=True, help="heuristics of the other side")
+    parser.add_argument("--opponents", nargs="+", required=True, help="heuristics or model zips of the other side")
     parser.add_argument("--episodes", type=int, default=30, help="episodes per learner and opponent")
     parser.add_argument("--seed", type=int, default=1000, help="reset seed of episode 0 (held out from training)")
     parser.add_argument("--env-kwargs", type=json.loads, default={}, help="JSON: make_team_env options")

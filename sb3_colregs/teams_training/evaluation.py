@@ -12,6 +12,7 @@ collisions, COLREGs compliance towards neutrals pooled over the episodes, energy
 from __future__ import annotations
 
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -61,7 +62,8 @@ def evaluate_team(learner: Any, task: str, opponents: Sequence[str], n_episodes:
 
     :param learner: a team policy of the learning side (``act(view, rng)``, optional ``reset``).
     :param task: a team task or registered id.
-    :param opponents: heuristic names (or anything :meth:`ColregsTeamEnv.set_opponent` takes) of the other side.
+    :param opponents: heuristic names, model zips (played through ``SnapshotPolicy``) or team policies of the other
+        side.
     :param n_episodes: episodes per opponent, >= 1.
     :param seed: reset seed of episode 0.
     :param env_kwargs: further :func:`~sb3_colregs.teams.make_team_env` options.
@@ -78,6 +80,11 @@ def evaluate_team(learner: Any, task: str, opponents: Sequence[str], n_episodes:
         raise ValueError(f"learner: must have act(view, rng), got {learner!r}")
     results: dict[str, dict[str, Any]] = {}
     for opponent in opponents:
+        name = opponent if isinstance(opponent, str) else type(opponent).__name__
+        if isinstance(opponent, str) and opponent.endswith(".zip"):  # a snapshot / nemesis zip
+            from sb3_colregs.teams_training.snapshot import SnapshotPolicy
+
+            name, opponent = Path(opponent).stem, SnapshotPolicy.load(opponent)
         env = make_team_env(task, opponent=opponent, **env_kwargs)
         episodes = []
         for i in range(n_episodes):
@@ -92,7 +99,6 @@ def evaluate_team(learner: Any, task: str, opponents: Sequence[str], n_episodes:
                 _, _, _, _, infos = env.step(actions)
                 info = next(iter(infos.values()))
             episodes.append(info["episode_metrics"])
-        name = opponent if isinstance(opponent, str) else type(opponent).__name__
         res = outcome_rates(episodes)
         reasons: dict[str, int] = {}
         for ep in episodes:
