@@ -41,21 +41,24 @@ def test_stage1_card_meets_the_target():
     assert c["eval_result"]["success_rate_pct"]["mean"] >= 90.0
 
 
-def test_plain_sac_load_matches_tesac_load():
+def _assert_plain_sac_acts_as_tesac(name: str, env: gym.Env) -> None:
     from stable_baselines3 import SAC
 
     from sb3_colregs import TESAC
 
-    env = gym.make("ColregsStatic-v0")
     obs, _ = env.reset(seed=7)
-    plain = SAC.load(checkpoint_path("tesac_static_cpu"), buffer_size=1, device="cpu")
-    te = TESAC.load(checkpoint_path("tesac_static_cpu"), buffer_size=1, device="cpu")
+    plain = SAC.load(checkpoint_path(name), buffer_size=1, device="cpu")
+    te = TESAC.load(checkpoint_path(name), buffer_size=1, device="cpu")
     assert plain.observation_space == env.observation_space
     for _ in range(5):
         a_plain, _ = plain.predict(obs, deterministic=True)
         a_te, _ = te.predict(obs, deterministic=True)
         np.testing.assert_array_equal(a_plain, a_te)
         obs, *_ = env.step(a_plain)
+
+
+def test_plain_sac_load_matches_tesac_load():
+    _assert_plain_sac_acts_as_tesac("tesac_static_cpu", gym.make("ColregsStatic-v0"))
 
 
 @pytest.mark.parametrize(("seed", "episode"), [(100, 0), (104, 39)])
@@ -94,3 +97,17 @@ def test_stage2_policy_passes_an_imazu_case_that_stage1_collides_in():
     stage2, stage1 = run("tesac_dynamic_cpu"), run("tesac_static_cpu")
     assert stage2["success"] and not stage2["collision"]
     assert stage1["collision"]
+
+
+def test_the_colregs_checkpoint_loads_with_plain_sac_on_the_role_aware_stack():
+    """``tesac_colregs_cpu`` sees the role-aware manoeuvre: its card names the env options it needs."""
+    c = card("tesac_colregs_cpu")
+    assert c["env_kwargs"] == {"coordination": "role_aware", "observe_manoeuvre": True}
+    assert c["train_command"].startswith("python -m sb3_colregs.train --algo tesac")
+    assert (ROOT / c["train_command"].split("--hyperparams ")[1].split()[0]).is_file()
+    # Its held-out evaluation is below the stage cards' 100 episodes (README, "TE-SAC on the role-aware stack"):
+    # the card says how many episodes of which suite, and the counts add up.
+    suites = c["eval_suites"]
+    assert set(suites) == {"ColregsCrossing-v0", "ColregsImazu-v0"}
+    assert c["eval_episodes"] == sum(s["episodes"] for s in suites.values())
+    _assert_plain_sac_acts_as_tesac("tesac_colregs_cpu", gym.make("ColregsCrossing-v0", **c["env_kwargs"]))
