@@ -121,6 +121,7 @@ def build_grid(
     perturbed_model: str | None,
     comm_cells: tuple[tuple[int, float, float], ...] = COMM_CELLS,
     sea_states: tuple[int, ...] = (0, 3, 1, 2),
+    imazu_sea_states: tuple[int, ...] = (3, 0),
 ) -> list[Cell]:
     """The cells of the requested groups, most important first (the run order).
 
@@ -150,7 +151,7 @@ def build_grid(
             cells.append(Cell(_comm_name("tesacnoise", sea, loss, lat), "perturbed", "tesac",
                               "tesac noise-trained (fused)", perturbed_model, crossing, opts, seeds, episodes))
     if "imazu" in groups:
-        for sea in (3, 0):
+        for sea in imazu_sea_states:
             for kind, label, model in classical:
                 cells.append(Cell(f"imazu_{label}_s{sea}", "imazu", kind, label, model, "ColregsImazu-v0",
                                   {"sea_state": sea}, (300,), 1, imazu_cases))
@@ -216,6 +217,10 @@ def _ci(row: dict[str, Any], key: str) -> str:
     return f"{k}/{n} [{100 * lo:.0f}, {100 * hi:.0f}]"
 
 
+def _n(row: dict[str, Any]) -> str:
+    return str(row["episodes"]) if row.get("complete", True) else f"{row['episodes']} (partial)"
+
+
 def _condition(row: dict[str, Any]) -> str:
     o = row["opts"]
     parts = [f"sea {o.get('sea_state', 0)}"]
@@ -235,7 +240,7 @@ def markdown(rows: list[dict[str, Any]]) -> str:
         "|---|---|---|---:|---|---|---:|---:|---:|---:|\n"
     )
     lines = [
-        f"| {r['group']} | {r['controller']} | {_condition(r)} | {r['episodes']} | {_ci(r, 'success')} "
+        f"| {r['group']} | {r['controller']} | {_condition(r)} | {_n(r)} | {_ci(r, 'success')} "
         f"| {_ci(r, 'collisions')} | {r['encounters']} | {_pct(r['compliance_rate'])} | {_pct(r['compliance_score'])} "
         f"| {r['min_range_m_mean']:.0f} m |"
         for r in rows
@@ -249,7 +254,7 @@ def markdown(rows: list[dict[str, Any]]) -> str:
             r = by_cell.get(_comm_name(prefix, sea, loss, lat))
             if r and r["episodes"]:
                 t7.append(
-                    f"| {label} | {cond} | {r['episodes']} | {_ci(r, 'success')} | {_ci(r, 'collisions')} "
+                    f"| {label} | {cond} | {_n(r)} | {_ci(r, 'success')} | {_ci(r, 'collisions')} "
                     f"| {_pct(r['compliance_rate'])} | {_pct(r['compliance_score'])} |"
                 )
     if t7:
@@ -263,7 +268,11 @@ def markdown(rows: list[dict[str, Any]]) -> str:
 
 def write_tables(cells: list[Cell], root: Path) -> list[dict[str, Any]]:
     """Summarise every cell with episodes and write ``robustness.md`` / ``robustness.json`` in ``root``."""
-    rows = [summarise(c, _episodes(root / c.name)) for c in cells]
+    rows = []
+    for c in cells:
+        row = summarise(c, _episodes(root / c.name))
+        row["complete"] = (root / c.name / "results.json").exists()  # else an interrupted cell: fewer episodes
+        rows.append(row)
     rows = [r for r in rows if r["episodes"]]
     root.mkdir(parents=True, exist_ok=True)
     (root / "robustness.json").write_text(json.dumps(rows, indent=1))
@@ -281,6 +290,7 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--perturbed-model", default=None, help="TE-SAC zip trained with --obs-noise")
     p.add_argument("--full-comm", action="store_true", help="all 18 communication cells, not the subset")
     p.add_argument("--sea-states", type=int, nargs="+", default=[0, 3, 1, 2])
+    p.add_argument("--imazu-sea-states", type=int, nargs="+", default=[3, 0])
     p.add_argument("--jobs", type=int, default=1, help="cells run in parallel")
     p.add_argument("--table-only", action="store_true", help="rebuild the tables from existing cells")
     args = p.parse_args(argv)
@@ -288,14 +298,15 @@ def main(argv: list[str] | None = None) -> None:
     comm = COMM_CELLS_FULL if args.full_comm else COMM_CELLS
     seeds = tuple(args.seeds)
     common = dict(seeds=seeds, episodes=args.episodes, imazu_cases=tuple(args.imazu_cases),
-                  perturbed_model=args.perturbed_model, comm_cells=comm, sea_states=tuple(args.sea_states))
+                  perturbed_model=args.perturbed_model, comm_cells=comm, sea_states=tuple(args.sea_states),
+                  imazu_sea_states=tuple(args.imazu_sea_states))
     if not args.table_only:
         cells = build_grid(args.groups, **common)
         with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
             for line in pool.map(lambda c: run_cell(c, args.out), cells):
                 print(line, flush=True)
     # The table covers every group with results, so separate invocations (e.g. 'perturbed' later) combine.
-    table = {**common, "sea_states": (0, 1, 2, 3)}
+    table = {**common, "sea_states": (0, 1, 2, 3), "imazu_sea_states": (3, 0)}
     table_cells = build_grid(all_groups, **table)
     if not args.perturbed_model:  # still list noise-trained cells that an earlier invocation wrote
         table_cells += [
