@@ -292,6 +292,7 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--sea-states", type=int, nargs="+", default=[0, 3, 1, 2])
     p.add_argument("--imazu-sea-states", type=int, nargs="+", default=[3, 0])
     p.add_argument("--jobs", type=int, default=1, help="cells run in parallel")
+    p.add_argument("--only", nargs="+", default=None, help="run only the cells of these names")
     p.add_argument("--table-only", action="store_true", help="rebuild the tables from existing cells")
     args = p.parse_args(argv)
     all_groups = ["sea", "comm", "imazu"] + (["perturbed"] if args.perturbed_model else [])
@@ -302,6 +303,8 @@ def main(argv: list[str] | None = None) -> None:
                   imazu_sea_states=tuple(args.imazu_sea_states))
     if not args.table_only:
         cells = build_grid(args.groups, **common)
+        if args.only:
+            cells = [c for c in cells if c.name in set(args.only)]
         with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
             for line in pool.map(lambda c: run_cell(c, args.out), cells):
                 print(line, flush=True)
