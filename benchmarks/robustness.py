@@ -309,7 +309,7 @@ def main(argv: list[str] | None = None) -> None:
             for line in pool.map(lambda c: run_cell(c, args.out), cells):
                 print(line, flush=True)
     # The table covers every group with results, so separate invocations (e.g. 'perturbed' later) combine.
-    table = {**common, "sea_states": (0, 1, 2, 3), "imazu_sea_states": (3, 0)}
+    table = {**common, "sea_states": (0, 1, 2, 3), "imazu_sea_states": (3, 0), "comm_cells": COMM_CELLS_FULL}
     table_cells = build_grid(all_groups, **table)
     if not args.perturbed_model:  # still list noise-trained cells that an earlier invocation wrote
         table_cells += [
