@@ -269,3 +269,20 @@ def test_learned_controllers_run_with_the_threads_asked_for(tmp_path, monkeypatc
         torch.set_num_threads(before)
     with pytest.raises(SystemExit):
         evaluate.main(["--controller", "orca", "--threads", "0", "--out", str(tmp_path / "bad")])
+
+
+def test_the_episode_outcomes_partition_the_episodes_in_the_table():
+    """Success, collision, grounding, timeout and leaving the chart are the five ways an episode ends: their rates
+    add up to 100 % (a policy that drives off the chart must not show as missing success only)."""
+    from sb3_colregs.evaluation.aggregate import METRICS, seed_metrics
+
+    outcomes = ("success", "collision", "grounding", "timeout", "out_of_area")
+    ends = ["success", "success", "out_of_area", "out_of_area", "out_of_area", "timeout", "collision", "grounding"]
+    records = [{"controller": "x", "seed": 0, "episode": i, "status": "ok", **{k: k == end for k in outcomes}}
+               for i, end in enumerate(ends)]
+    m = seed_metrics(records)
+    assert m["out_of_area_rate_pct"] == pytest.approx(100.0 * 3 / 8)
+    rates = ("success_rate_pct", "collision_rate_pct", "grounding_rate_pct", "timeout_rate_pct",
+             "out_of_area_rate_pct")
+    assert sum(m[k] for k in rates) == pytest.approx(100.0)
+    assert ("out_of_area_rate_pct", "Out-of-area rate (%)") in METRICS

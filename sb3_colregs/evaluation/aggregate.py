@@ -16,7 +16,8 @@ Per seed (all the seed's finished episodes):
 ``compliance_rate_pct``         100 × Σ n_compliant / Σ n_encounters (pooled encounters; None without any)
 ``compliance_score_pct``        100 × Σ encounter scores / Σ n_encounters (continuous, pooled alike)
 ``failures_<rule>``             Σ encounters failing the rule (8, 13–17, safety) over the episodes
-``collision_rate_pct``          100 × mean(collision); likewise ``grounding_rate_pct``, ``timeout_rate_pct``
+``collision_rate_pct``          100 × mean(collision); likewise ``grounding_rate_pct``, ``timeout_rate_pct``,
+                                ``out_of_area_rate_pct`` (left the chart: the episode's other way to fail)
 ``path_length_km``              mean path length of the *successful* episodes, km (None without success)
 ``curvature_1e-3_rad_per_m``    mean |curvature| of the successful episodes, 10⁻³ rad/m
 ``energy_mj``                   mean energy of the successful episodes (MJ per task)
@@ -50,6 +51,7 @@ METRICS: tuple[tuple[str, str], ...] = (
     ("collision_rate_pct", "Collision rate (%)"),
     ("grounding_rate_pct", "Grounding rate (%)"),
     ("timeout_rate_pct", "Timeout rate (%)"),
+    ("out_of_area_rate_pct", "Out-of-area rate (%)"),
     ("path_length_km", "Average path length (km, successful)"),
     ("curvature_1e-3_rad_per_m", "Average path curvature (10⁻³ rad/m, successful)"),
     ("energy_mj", "Energy (MJ/task, successful)"),
@@ -112,7 +114,8 @@ def seed_metrics(records: Sequence[dict[str, Any]]) -> dict[str, float | None]:
     if n == 0:
         return out
     for key, field in (("success_rate_pct", "success"), ("collision_rate_pct", "collision"),
-                       ("grounding_rate_pct", "grounding"), ("timeout_rate_pct", "timeout")):
+                       ("grounding_rate_pct", "grounding"), ("timeout_rate_pct", "timeout"),
+                       ("out_of_area_rate_pct", "out_of_area")):
         out[key] = 100.0 * sum(bool(r.get(field, False)) for r in eps) / n
     rate = pooled_compliance_rate(eps)
     out["compliance_rate_pct"] = None if rate is None else 100.0 * rate
