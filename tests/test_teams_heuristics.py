@@ -66,6 +66,14 @@ def test_intercept_point_is_the_first_meeting_of_a_brute_force_search(speed, tn,
     assert math.hypot(*point) == pytest.approx(speed * t, rel=1e-9, abs=1e-6)
 
 
+def test_no_intercept_point_when_the_closing_speed_vanishes():
+    # Equal speeds (a = 0) and a target crossing almost square to the line of sight: b is a subnormal negative
+    # number, so -c/b overflows to infinity; that meeting never happens.
+    got = intercept_point(np.zeros(2), 4.0, np.array([1000.0, 0.0]), np.array([-1e-320, 4.0]))
+    assert got is None
+    assert intercept_point(np.zeros(2), 4.0, np.array([1000.0, 0.0]), np.array([-4.0, 0.0]))[1] == pytest.approx(125.0)
+
+
 def test_greedy_pursuit_closes_the_range_monotonically_on_a_straight_running_target():
     # Evader runs east at 4 m/s; the pursuer starts 1 km away, pointing at it.
     env = _env("pursuit_evasion", blue=[(C - 800.0, C - 600.0, math.atan2(600.0, 800.0), 4.0)],

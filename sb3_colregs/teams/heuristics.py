@@ -120,6 +120,8 @@ def intercept_point(own: np.ndarray, speed: float, target: np.ndarray, target_ve
         if not positive:
             return None
         t = positive[0]
+    if not math.isfinite(t):  # a vanishing closing speed: the meeting is at infinity, i.e. never
+        return None
     return np.asarray(target, dtype=np.float64) + v * t, float(t)
 
 
