@@ -114,6 +114,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "sb3_colregs.envs.perturbation); 0 = none (default)")
     p.add_argument("--obs-noise-kind", choices=("gaussian", "uniform", "worst_case"), default="gaussian",
                    help="gaussian (σ = EPS), uniform (±EPS) or worst_case (bounded sign steps of size EPS)")
+    p.add_argument("--obs-noise-model", default=None, metavar="ZIP",
+                   help="with worst_case: the checkpoint whose critic the steps attack (FGSM); default random signs")
     p.add_argument("--progress", action="store_true", help="rich progress bar")
     p.add_argument("-v", "--verbose", type=int, default=1)
     return p
@@ -144,7 +146,7 @@ def parse_args(argv: Sequence[str] | None = None) -> TrainConfig:
         learning_starts=args.learning_starts, buffer_size=args.buffer_size, device=args.device,
         threads=args.threads, env_kwargs=env_kwargs, progress=args.progress, verbose=args.verbose,
         save_replay_buffer=args.save_replay_buffer, resume=args.resume, obs_noise=args.obs_noise,
-        obs_noise_kind=args.obs_noise_kind,
+        obs_noise_kind=args.obs_noise_kind, obs_noise_model=args.obs_noise_model,
     )
     if args.resume is not None:
         values = _resumed_values(p, argv, values)

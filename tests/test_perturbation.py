@@ -132,3 +132,34 @@ def test_train_flags_reach_the_training_envs() -> None:
             found = layer
         layer = layer.env
     assert found is not None and (found.epsilon, found.kind) == (0.05, "uniform")
+
+
+def test_the_fgsm_attacker_can_be_named_on_the_command_line(tmp_path) -> None:
+    """``--obs-noise-kind worst_case --obs-noise-model ZIP``: each training env steps ε · sign(g) with g the
+    named checkpoint's critic gradient, computed here independently on the same clean window."""
+    from stable_baselines3 import SAC
+
+    from sb3_colregs.pretrained import checkpoint_path
+    from sb3_colregs.train import parse_args
+    from sb3_colregs.training import TrainConfigError
+    from sb3_colregs.training.adversary import critic_gradient
+    from sb3_colregs.training.vec_env import make_env
+
+    zip_path = str(checkpoint_path("tesac_dynamic_cpu"))
+    cfg = parse_args(["--algo", "tesac", "--env", "ColregsDynamic-v0", "--obs-noise", "0.01",
+                      "--obs-noise-kind", "worst_case", "--obs-noise-model", zip_path])
+    assert str(cfg.obs_noise_model) == zip_path
+    with pytest.raises(TrainConfigError, match="obs_noise_model"):
+        type(cfg)(algo="tesac", obs_noise=0.01, obs_noise_kind="gaussian", obs_noise_model=zip_path)
+    with pytest.raises(TrainConfigError, match="does not exist"):
+        type(cfg)(algo="tesac", obs_noise=0.01, obs_noise_kind="worst_case", obs_noise_model=tmp_path / "no.zip")
+    env = make_env("ColregsDynamic-v0", 0, 0, {}, None, False, obs_noise=(0.01, "worst_case", zip_path))
+    noisy, _ = env.reset(seed=3)
+    raw = {k: v.copy() for k, v in env.unwrapped._builder._window.items()}
+    g = critic_gradient(SAC.load(zip_path, buffer_size=1, device="cpu"))(raw)
+    mask = raw["mask"][..., None] > 0
+    moved = noisy["ego"] - raw["ego"]
+    np.testing.assert_allclose(moved, 0.01 * np.sign(g["ego"]), atol=1e-6)
+    node_step = (noisy["nodes"] - raw["nodes"])[..., NODE_COLUMNS]
+    expected = np.where(mask, 0.01 * np.sign(g["nodes"][..., NODE_COLUMNS]), 0.0)
+    np.testing.assert_allclose(node_step, expected, atol=1e-6)

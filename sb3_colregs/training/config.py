@@ -140,8 +140,11 @@ class TrainConfig:
     :param obs_noise: ε of the training envs' observation perturbation
         (:class:`~sb3_colregs.envs.perturbation.ObservationNoise`, observation units: 0.05 = 50 m, 0.5 m/s); 0 (the
         default): none. The evaluation envs are never perturbed.
-    :param obs_noise_kind: ``"gaussian"``, ``"uniform"`` or ``"worst_case"`` (bounded random signs: no model is at
-        hand inside the env workers; :func:`sb3_colregs.training.adversary.critic_gradient` gives the FGSM one).
+    :param obs_noise_kind: ``"gaussian"``, ``"uniform"`` or ``"worst_case"`` (bounded sign steps: random signs, or
+        the FGSM ones against ``obs_noise_model``).
+    :param obs_noise_model: with ``"worst_case"``: a checkpoint zip whose critic the perturbation attacks
+        (:func:`sb3_colregs.training.adversary.critic_gradient`, loaded in each env's own process): a fixed
+        attacker, typically the checkpoint the run starts from (``load``); None: random signs.
     :raises TrainConfigError: (a ``ValueError``) naming the first field whose rule does not hold.
     """
 
@@ -178,10 +181,11 @@ class TrainConfig:
     resume: Path | None = None
     obs_noise: float = 0.0
     obs_noise_kind: str = "gaussian"
+    obs_noise_model: Path | None = None
 
     def __post_init__(self) -> None:
         # Paths may come as strings; frozen, so normalise through object.__setattr__.
-        for name in ("log_folder", "hyperparams", "load", "resume"):
+        for name in ("log_folder", "hyperparams", "load", "resume", "obs_noise_model"):
             value = getattr(self, name)
             if value is not None:
                 object.__setattr__(self, name, Path(value))
@@ -260,6 +264,13 @@ class TrainConfig:
         if self.obs_noise_kind not in NOISE_KINDS:
             raise TrainConfigError("obs_noise_kind", "{obs_noise_kind} must be one of {kinds}, got {value!r}",
                                    kinds=list(NOISE_KINDS), value=self.obs_noise_kind)
+        if self.obs_noise_model is not None:
+            if self.obs_noise_kind != "worst_case" or not self.obs_noise > 0:
+                raise TrainConfigError("obs_noise_model", "{obs_noise_model} needs {obs_noise_kind} worst_case and "
+                                       "{obs_noise} > 0")
+            if not self.obs_noise_model.is_file():
+                raise TrainConfigError("obs_noise_model", "{obs_noise_model}: file {path} does not exist",
+                                       path=self.obs_noise_model)
         if self.demo_controller != "route" and not self.demo_episodes:
             raise TrainConfigError("demo_controller", "{demo_controller} {value!r} needs {demo_episodes}",
                                    value=self.demo_controller)

@@ -133,7 +133,8 @@ def train(config: TrainConfig, *, command: str | None = None) -> TrainResult:
         try:
             # Resumable envs record their episodes (for a bundle) and can replay one (for a resume); their
             # SubprocVecEnv workers leave Ctrl-C to this process, which stops at a consistent point.
-            noise = (config.obs_noise, config.obs_noise_kind) if config.obs_noise > 0 else None
+            attacker = None if config.obs_noise_model is None else str(config.obs_noise_model)
+            noise = (config.obs_noise, config.obs_noise_kind, attacker) if config.obs_noise > 0 else None
             env = build_vec_env(config.env_id, resolved.n_envs, config.seed, env_kwargs, str(run_dir / "monitor"),
                                 flatten, config.vec_env, resumable=True, obs_noise=noise)
             to_close.append(env)

@@ -147,7 +147,7 @@ def _ignore_signals() -> None:
 
 def make_env(
     env_id: str, rank: int, seed: int, env_kwargs: dict[str, Any], monitor_dir: str | None, flatten: bool,
-    resumable: bool = False, in_worker: bool = False, obs_noise: tuple[float, str] | None = None,
+    resumable: bool = False, in_worker: bool = False, obs_noise: tuple[float, str, str | None] | None = None,
 ) -> gym.Env:
     """Create one (optionally flattened, monitored) env; module level so SubprocVecEnv workers can pickle it.
 
@@ -159,8 +159,10 @@ def make_env(
     :param flatten: wrap with ``FlattenObservation`` (plain-SAC baseline).
     :param resumable: wrap the monitored env in :class:`EpisodeLog`.
     :param in_worker: this call runs in a SubprocVecEnv worker; with ``resumable`` it ignores SIGINT and SIGTERM.
-    :param obs_noise: (ε, kind) of an :class:`~sb3_colregs.envs.perturbation.ObservationNoise` put around the env
-        (before flattening), or None.
+    :param obs_noise: (ε, kind, attacker) of an :class:`~sb3_colregs.envs.perturbation.ObservationNoise` put around
+        the env (before flattening), or None; ``attacker`` is a checkpoint zip whose critic the ``"worst_case"``
+        steps attack (:func:`~sb3_colregs.training.adversary.critic_gradient`; loaded here, in the env's process),
+        or None for random signs.
     :return: the Monitor-wrapped (and, if resumable, episode-logged) env, already reset once.
     """
     from stable_baselines3.common.monitor import Monitor
@@ -171,7 +173,14 @@ def make_env(
     if obs_noise is not None and obs_noise[0] > 0:
         from sb3_colregs.envs.perturbation import ObservationNoise
 
-        env = ObservationNoise(env, obs_noise[0], obs_noise[1])
+        gradient = None
+        if len(obs_noise) > 2 and obs_noise[2] is not None:
+            from stable_baselines3 import SAC
+
+            from sb3_colregs.training.adversary import critic_gradient
+
+            gradient = critic_gradient(SAC.load(obs_noise[2], buffer_size=1, device="cpu"))
+        env = ObservationNoise(env, obs_noise[0], obs_noise[1], gradient=gradient)
     if flatten:
         env = gym.wrappers.FlattenObservation(env)
     filename = os.path.join(monitor_dir, str(rank)) if monitor_dir else None
@@ -191,7 +200,7 @@ def build_vec_env(
     flatten: bool,
     vec_env: str = "auto",
     resumable: bool = False,
-    obs_noise: tuple[float, str] | None = None,
+    obs_noise: tuple[float, str, str | None] | None = None,
 ) -> Any:
     """A VecEnv of ``n_envs`` envs made by :func:`make_env`, env ``i`` seeded ``seed + i``.
 
@@ -203,7 +212,8 @@ def build_vec_env(
     :param flatten: wrap each env with ``FlattenObservation`` (plain-SAC baseline).
     :param vec_env: ``"dummy"``, ``"subproc"`` or ``"auto"`` (SubprocVecEnv for more than one env).
     :param resumable: :class:`EpisodeLog`-wrapped envs (module docstring).
-    :param obs_noise: (ε, kind) of the observation perturbation of every env (:func:`make_env`), or None.
+    :param obs_noise: (ε, kind, attacker) of the observation perturbation of every env (:func:`make_env`), or
+        None.
     :return: the ``DummyVecEnv`` or ``SubprocVecEnv``.
     """
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
