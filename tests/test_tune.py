@@ -334,3 +334,43 @@ def test_trial_weights_keep_the_users_other_reward_settings() -> None:
         r = weights_study.weighted_reward(base, w)
         assert (r.alpha, r.beta, r.gamma, r.compliance, r.c_energy) == (2.0, 0.5, 0.1, "rules", 0.3)
     assert weights_study.weighted_reward(None, w) == RewardConfig(**w)
+
+
+def test_a_retry_whose_point_is_done_is_skipped_not_left_waiting() -> None:
+    """A worker that finds the budget met still pops a WAITING duplicate of a completed point, and the guard skips
+    it (no training), so no run leaves a retry waiting in the study."""
+    from sb3_colregs.training import optuna_study
+
+    point = {"alpha": 2.0, "beta": 1.0, "gamma": 0.1}
+    dists = {k: optuna.distributions.FloatDistribution(0.0, 10.0) for k in point}
+    study = optuna.create_study(direction="maximize")
+    study.add_trial(optuna.create_trial(params=point, distributions=dists, value=1.0))
+    study.enqueue_trial(point)  # the retry of a killed trial whose point trial 0 completed meanwhile
+    ran = []
+    optuna_study._work(study, lambda trial: ran.append(trial.number) or 0.0, 1)
+    assert ran == []
+    states = [(t.number, t.state.name, t.user_attrs.get("skipped")) for t in study.trials]
+    assert states == [(0, "COMPLETE", None), (1, "PRUNED", "duplicate of trial 0")]
+
+
+def test_a_fresh_trial_on_a_point_whose_retry_is_pending_is_the_duplicate() -> None:
+    """Another worker may pop the WAITING trial this one meant to take, so that the sampler gives this one the point
+    of a heartbeat-failed trial before that trial's retry exists: the guard must skip the fresh trial, which leaves
+    the point to the retry (the retry itself then trains)."""
+    from sb3_colregs.training import optuna_study
+
+    study, dists = _heartbeat_failed_study()
+    freed = {"alpha": 2.0, "beta": 1.0, "gamma": 0.1}
+    study.enqueue_trial(freed)  # stands for the sampler's choice: a fresh trial with the freed point
+    fresh = study.ask()
+    assert {k: fresh.suggest_float(k, 0.0, 10.0) for k in freed} == freed
+    reason = optuna_study._skip_reason(study, fresh, 3)
+    assert reason == "duplicate of trial 1"
+    fresh.set_user_attr("skipped", reason)  # as the worker's guard records a skip, then prunes
+    study.tell(fresh, state=optuna.trial.TrialState.PRUNED)
+    # Once the retry is in the study the failed trial owns nothing: the retry is not a duplicate.
+    study.add_trial(optuna.create_trial(state=optuna.trial.TrialState.WAITING, params=freed, distributions=dists,
+                                        system_attrs={"failed_trial": 1, "fixed_params": freed}))
+    retry = study.ask()
+    assert study._storage.get_trial(retry._trial_id).system_attrs.get("failed_trial") == 1
+    assert optuna_study._skip_reason(study, retry, 3) is None

@@ -103,7 +103,7 @@ def _assert_exactly_once(storage: str) -> list[optuna.trial.FrozenTrial]:
     assert max(complete.values()) == 1, f"duplicated grid points: {complete}"
     # No trial trained twice: every other trial is a guarded skip (no work) or the killed one.
     assert all(t.state == TrialState.COMPLETE or "skipped" in t.user_attrs or t.state == TrialState.FAIL
-               for t in trials)
+               for t in trials), f"a trial neither complete, skipped nor failed:\n{dump}"
     return trials
 
 

@@ -202,6 +202,12 @@ def _work(study: Any, objective: Any, trials: int) -> None:
             running = sum(t.state == TrialState.RUNNING or _retry_pending(t, all_trials) for t in all_trials)
             waiting = sum(t.state == TrialState.WAITING for t in all_trials)
             if finished >= trials:
+                # A retry added after its point was completed by another trial would stay WAITING for ever (and
+                # be skipped by the next run's first worker): pop it now; the guard skips it as a duplicate.
+                done = {_point_key(t) for t in all_trials if _counted(t)}
+                if any(t.state == TrialState.WAITING and _point_key(t) in done for t in all_trials):
+                    study.optimize(guarded, n_trials=1, catch=(Exception,))
+                    continue
                 return
             if waiting == 0 and finished + running >= trials:
                 if running == 0:
@@ -235,8 +241,12 @@ def _skip_reason(study: Any, trial: Any, trials: int) -> str | None:
     from optuna.trial import TrialState
 
     me = study._storage.get_trial(trial._trial_id)
-    active = [t for t in study.get_trials(deepcopy=False)
-              if (t.state == TrialState.RUNNING and "skipped" not in t.user_attrs) or _counted(t)]
+    trials_now = study.get_trials(deepcopy=False)
+    # A heartbeat-failed trial whose retry is on its way still owns its point: a fresh trial that the sampler gave
+    # that point in the gap (another worker popped the WAITING trial this one was meant to take) is the duplicate.
+    active = [t for t in trials_now
+              if (t.state == TrialState.RUNNING and "skipped" not in t.user_attrs) or _counted(t)
+              or _retry_pending(t, trials_now)]
     earlier = [t for t in active if t.number != me.number and _order(t) < _order(me)]
     key = _point_key(me)
     for t in earlier:
