@@ -154,6 +154,16 @@ def test_sea_state_scales_the_ekf_radar_noise() -> None:
     assert NavConfig(sea_state=2).world_config().sea_state == 2 and cfg.world_config() is cfg.world
 
 
+def test_the_sea_state_is_set_once() -> None:
+    from sb3_colregs.envs.nav import NavConfig
+    from sb3_colregs.world.world import WorldConfig
+
+    # The world's own field may repeat NavConfig's value, but not contradict it (waves and sensors would differ).
+    assert NavConfig(sea_state=2, world=WorldConfig(sea_state=2)).world_config().sea_state == 2
+    with pytest.raises(ValueError, match=r"sea_state \(1\) and NavConfig.world.sea_state \(3\) disagree"):
+        NavConfig(sea_state=1, world=WorldConfig(sea_state=3))
+
+
 def test_no_traffic_keeps_the_sensors_healthy() -> None:
     env = gym.make("ColregsStatic-v0", observation="fused", sea_state=1)
     env.reset(seed=0)

@@ -147,6 +147,10 @@ class NavConfig:
         if self.packet_loss_model not in LOSS_MODELS:
             raise ValueError(f"NavConfig.packet_loss_model must be one of {LOSS_MODELS}, got "
                              f"{self.packet_loss_model!r}")
+        if self.world.sea_state not in (0, self.sea_state):
+            # One sea state per env: the world's waves and the sensors' noise must not silently disagree.
+            raise ValueError(f"NavConfig.sea_state ({self.sea_state!r}) and NavConfig.world.sea_state "
+                             f"({self.world.sea_state!r}) disagree: set the sea state once, as NavConfig.sea_state")
         if self.observation == "fused":
             self.sensing()  # a channel that cannot exist (burst too short for the loss) fails here
 
