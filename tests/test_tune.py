@@ -374,3 +374,27 @@ def test_a_fresh_trial_on_a_point_whose_retry_is_pending_is_the_duplicate() -> N
     retry = study.ask()
     assert study._storage.get_trial(retry._trial_id).system_attrs.get("failed_trial") == 1
     assert optuna_study._skip_reason(study, retry, 3) is None
+
+
+def test_a_duplicate_enqueued_before_the_retry_is_skipped_and_the_retry_trains() -> None:
+    """Workers started together each enqueue the grid, so a point can have a WAITING duplicate numbered below the
+    retry of its killed trial. Optuna pops the lowest number first; the guard must skip that duplicate so that the
+    retry, not a fresh trial, finishes the killed trial's point (the CI failure of stop 18: the retry was pruned)."""
+    from sb3_colregs.training import optuna_study
+
+    study, dists = _heartbeat_failed_study()
+    freed = {"alpha": 2.0, "beta": 1.0, "gamma": 0.1}
+    study.enqueue_trial(freed)  # trial 2: a racing worker's start-up enqueued the point a second time
+    study.add_trial(optuna.create_trial(state=optuna.trial.TrialState.WAITING, params=freed, distributions=dists,
+                                        system_attrs={"failed_trial": 1}))  # trial 3: Optuna's retry of trial 1
+    ran = []
+
+    def objective(trial: optuna.Trial) -> float:
+        ran.append(trial.number)
+        return {k: trial.suggest_float(k, 0.0, 10.0) for k in freed}["alpha"]
+
+    optuna_study._work(study, objective, 2)
+    assert ran == [3]
+    states = [(t.number, t.state.name, t.user_attrs.get("skipped")) for t in study.trials]
+    assert states == [(0, "COMPLETE", None), (1, "FAIL", None),
+                      (2, "PRUNED", "duplicate of trial 3 (the retry of trial 1)"), (3, "COMPLETE", None)]

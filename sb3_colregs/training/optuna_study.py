@@ -156,8 +156,10 @@ def _enqueue_missing(study: Any, plan: Sequence[Mapping[str, float]]) -> None:
     """Enqueue every planned grid point that has no WAITING, RUNNING or finished trial yet."""
     from optuna.trial import TrialState
 
-    have = {_key(t.params) for t in study.get_trials(deepcopy=False)
-            if t.params and (t.state in (TrialState.WAITING, TrialState.RUNNING) or _counted(t))}
+    trials = study.get_trials(deepcopy=False)
+    have = {_key(t.params) for t in trials
+            if t.params and (t.state in (TrialState.WAITING, TrialState.RUNNING) or _counted(t)
+                             or _retry_pending(t, trials))}
     have |= {_key(t.system_attrs.get("fixed_params", {})) for t in study.get_trials(deepcopy=False, states=(
         TrialState.WAITING,))}
     for point in plan:
@@ -252,6 +254,13 @@ def _skip_reason(study: Any, trial: Any, trials: int) -> str | None:
     for t in earlier:
         if key is not None and _point_key(t) == key:
             return f"duplicate of trial {t.number}"
+    # A retry already WAITING owns its point too: a duplicate enqueued by a racing worker's start-up has a lower
+    # number, so Optuna pops it first, and training it would leave the retry (the killed trial's) skipped.
+    if key is not None and "failed_trial" not in me.system_attrs:
+        for t in trials_now:
+            if (t.state == TrialState.WAITING and "failed_trial" in t.system_attrs and t.number != me.number
+                    and _point_key(t) == key):
+                return f"duplicate of trial {t.number} (the retry of trial {t.system_attrs['failed_trial']})"
     if len(earlier) >= trials:
         return f"over budget: {trials} trials are already finished or running"
     return None
