@@ -101,6 +101,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--bc-steps", type=int, default=0,
                    help="behaviour-clone the demonstrations into the actor for N steps before SAC (needs "
                         "--demo-episodes)")
+    p.add_argument("--dagger-rounds", type=int, default=0,
+                   help="DAgger rounds after --bc-steps: the cloned actor drives, the --demo-controller labels its "
+                        "states, the actor is cloned again on all labelled data (needs --bc-steps)")
+    p.add_argument("--dagger-episodes", type=int, default=0,
+                   help="episodes per DAgger round (default: --demo-episodes)")
+    p.add_argument("--dagger-beta", type=float, default=0.5,
+                   help="probability that a step of DAgger round 1 executes the demonstrator's action; round i "
+                        "uses beta**i (default 0.5)")
     p.add_argument("--no-per", action="store_true", help="uniform replay instead of PER (ablation)")
     p.add_argument("--learning-starts", type=int, default=None)
     p.add_argument("--buffer-size", type=int, default=None)
@@ -142,7 +150,9 @@ def parse_args(argv: Sequence[str] | None = None) -> TrainConfig:
         save_freq=args.save_freq, curriculum=args.curriculum, curriculum_start=args.curriculum_start,
         load=args.load, demo_episodes=args.demo_episodes, demo_controller=args.demo_controller,
         bc_alpha=args.bc_alpha,
-        critic_warmup=args.critic_warmup, bc_steps=args.bc_steps, prioritized_replay=not args.no_per,
+        critic_warmup=args.critic_warmup, bc_steps=args.bc_steps,
+        dagger_rounds=args.dagger_rounds, dagger_episodes=args.dagger_episodes, dagger_beta=args.dagger_beta,
+        prioritized_replay=not args.no_per,
         learning_starts=args.learning_starts, buffer_size=args.buffer_size, device=args.device,
         threads=args.threads, env_kwargs=env_kwargs, progress=args.progress, verbose=args.verbose,
         save_replay_buffer=args.save_replay_buffer, resume=args.resume, obs_noise=args.obs_noise,

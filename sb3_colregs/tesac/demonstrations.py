@@ -133,6 +133,8 @@ class ColumnPlan:
     :param noise_state: ``bit_generator.state`` of the column's noise generator at the start.
     :param rudder_noise: σ of the Gaussian noise added to the rudder action.
     :param speed_noise: σ of the Gaussian noise added to the speed action.
+    :param expert_prob: with a learner (:func:`rollout_column`), the probability that a step executes the
+        demonstrator's action rather than the learner's (DAgger's β); 1 without a learner.
     """
 
     first_seed: int
@@ -142,6 +144,7 @@ class ColumnPlan:
     noise_state: dict[str, Any]
     rudder_noise: float = 0.1
     speed_noise: float = 0.2
+    expert_prob: float = 1.0
 
 
 @dataclass
@@ -153,6 +156,10 @@ class EpisodeRecord:
     :param reset_obs: the reset observation window, per key (k, ...).
     :param frames: the newest frame of each step's next observation, per key (T, ...).
     :param actions: the actions stepped, after noise and clipping (T, 2).
+    :param labels: the demonstrator's own actions at each step, before noise, clipped to the action box (T, 2):
+        the executed action's label for cloning, whichever policy drove the step (DAgger).
+    :param learner_actions: with a learner, its action (before noise) at the steps it drove, NaN at the others
+        (T, 2); None without a learner.
     :param rewards: (T,).
     :param terminated: (T,).
     :param truncated: (T,) the env's truncations; a cut step is marked here too (``cut``).
@@ -169,20 +176,28 @@ class EpisodeRecord:
     truncated: np.ndarray
     infos: list[dict[str, Any]]
     cut: bool = False
+    labels: np.ndarray | None = None
+    learner_actions: np.ndarray | None = None
 
     @property
     def success(self) -> bool:
         """Whether the episode ended with ``info["is_success"]``."""
         return bool(self.infos and not self.cut and self.infos[-1].get("is_success", False))
 
-    def transitions(self) -> Iterator[tuple[dict[str, np.ndarray], dict[str, np.ndarray], np.ndarray, float, bool,
-                                            dict[str, Any]]]:
-        """Rebuild the full transitions: ``(obs, next_obs, action, reward, done, info)`` per step."""
+    def transitions(self, labelled: bool = False) -> Iterator[tuple[dict[str, np.ndarray], dict[str, np.ndarray],
+                                                                    np.ndarray, float, bool, dict[str, Any]]]:
+        """Rebuild the full transitions: ``(obs, next_obs, action, reward, done, info)`` per step.
+
+        :param labelled: give the demonstrator's :attr:`labels` as the actions instead of the executed ones.
+        """
+        if labelled and self.labels is None:
+            raise ValueError(f"episode {self.seed} was recorded without labels")
+        actions = self.labels if labelled else self.actions
         obs = self.reset_obs
         for t in range(len(self.actions)):
             # The env's window drops its oldest frame and appends the new one each step (the buffer checks it).
             nxt = {k: np.concatenate([w[1:], self.frames[k][t][None]]) for k, w in obs.items()}
-            yield obs, nxt, self.actions[t], float(self.rewards[t]), bool(self.terminated[t] or self.truncated[t]), \
+            yield obs, nxt, actions[t], float(self.rewards[t]), bool(self.terminated[t] or self.truncated[t]), \
                 self.infos[t]
             obs = nxt
 
@@ -204,16 +219,24 @@ class ColumnRollout:
         return sum(len(e.actions) for e in self.episodes)
 
 
-def rollout_column(env: gym.Env, demonstrator: Demonstrator, plan: ColumnPlan) -> ColumnRollout:
+def rollout_column(env: gym.Env, demonstrator: Demonstrator, plan: ColumnPlan,
+                   learner: Callable[[dict[str, np.ndarray]], np.ndarray] | None = None) -> ColumnRollout:
     """Roll out one column of demonstrations in ``env`` (module docstring).
 
     :param env: a ColregsNav env (possibly wrapped; it must not reset itself, i.e. no auto-reset wrapper).
     :param demonstrator: drives the episodes (``reset(env)`` after each reset, ``act(env, obs)`` each step).
     :param plan: the seeds, the number of episodes or steps, the noise.
+    :param learner: None, or a policy (observation → action in [-1, 1]²) that drives each step with probability
+        ``1 − plan.expert_prob`` while the demonstrator still labels every step (DAgger, :mod:`.dagger`). Its
+        draw comes from the column's noise generator, before the step's noise.
     :return: the episodes and the final noise state.
     """
     if plan.n_episodes is None and plan.max_steps is None:
         raise ValueError("ColumnPlan needs n_episodes or max_steps (or both)")
+    if not 0.0 <= plan.expert_prob <= 1.0:
+        raise ValueError(f"ColumnPlan.expert_prob must be in [0, 1], got {plan.expert_prob!r}")
+    if learner is None and plan.expert_prob != 1.0:
+        raise ValueError("ColumnPlan.expert_prob < 1 needs a learner to drive the other steps")
     rng = np.random.default_rng()
     rng.bit_generator.state = plan.noise_state
     sigma = [plan.rudder_noise, plan.speed_noise]
@@ -225,11 +248,19 @@ def rollout_column(env: gym.Env, demonstrator: Demonstrator, plan: ColumnPlan) -
         demonstrator.reset(env)
         keys = list(obs)
         frames: dict[str, list[np.ndarray]] = {k: [] for k in keys}
-        actions, rewards, terms, truncs, infos = [], [], [], [], []
+        actions, labels, proposals, rewards, terms, truncs, infos = [], [], [], [], [], [], []
         done = cut = False
         reset_obs = {k: np.array(v, copy=True) for k, v in obs.items()}
         while not done:
-            action = np.asarray(demonstrator.act(env, obs), dtype=np.float64)
+            label = np.asarray(demonstrator.act(env, obs), dtype=np.float64)
+            labels.append(np.clip(label, -1.0, 1.0).astype(np.float32))
+            action = label
+            if learner is not None:
+                if rng.random() >= plan.expert_prob:
+                    action = np.asarray(learner(obs), dtype=np.float64).reshape(label.shape)
+                    proposals.append(action.astype(np.float32))
+                else:
+                    proposals.append(np.full(label.shape, np.nan, dtype=np.float32))
             action = np.clip(action + rng.normal(0.0, sigma), -1.0, 1.0).astype(np.float32)
             obs, reward, terminated, truncated, info = env.step(action)
             steps += 1
@@ -246,7 +277,8 @@ def rollout_column(env: gym.Env, demonstrator: Demonstrator, plan: ColumnPlan) -
         out.episodes.append(EpisodeRecord(
             seed=seed, reset_obs=reset_obs, frames={k: np.stack(v) for k, v in frames.items()},
             actions=np.stack(actions), rewards=np.asarray(rewards, dtype=np.float64),
-            terminated=np.asarray(terms), truncated=np.asarray(truncs), infos=infos, cut=cut))
+            terminated=np.asarray(terms), truncated=np.asarray(truncs), infos=infos, cut=cut,
+            labels=np.stack(labels), learner_actions=np.stack(proposals) if learner is not None else None))
         j += 1
     out.noise_state = rng.bit_generator.state
     return out
@@ -289,17 +321,22 @@ def column_noise_state(seed: int, column: int) -> dict[str, Any]:
 
 def collect_demonstrations(
     env: Any, n_episodes: int, seed: int, rudder_noise: float = 0.1, speed_noise: float = 0.2,
-    demonstrator: Demonstrator | None = None,
+    demonstrator: Demonstrator | None = None, *, learner: Callable[[dict[str, np.ndarray]], np.ndarray] | None = None,
+    expert_prob: float = 1.0, n_columns: int = 1,
 ) -> list[ColumnRollout]:
     """The demonstration columns of ``n_episodes`` episodes, all of the same length (module docstring).
 
-    :param env: a VecEnv of :class:`DemonstrationCollector` envs (one column each), or one ColregsNav env (one
-        column, rolled out here with ``demonstrator``).
+    :param env: a VecEnv of :class:`DemonstrationCollector` envs (one column each), or one ColregsNav env (its
+        ``n_columns`` columns rolled out here, one after the other, with ``demonstrator``).
     :param n_episodes: complete episodes (>= 1), episode ``i`` reset with ``seed + i``.
     :param seed: seed of the first episode and of the noise generators.
     :param rudder_noise: σ of the Gaussian rudder noise.
     :param speed_noise: σ of the Gaussian speed noise.
     :param demonstrator: for a single env (default :class:`RouteFollower`); a VecEnv's collectors have theirs.
+    :param learner: a policy that drives a ``1 − expert_prob`` share of the steps (single env only: it lives in
+        this process), see :func:`rollout_column`.
+    :param expert_prob: DAgger's β (:class:`ColumnPlan`).
+    :param n_columns: columns to lay out with a single env (the replay buffer's ``n_envs``).
     :return: one :class:`ColumnRollout` per column.
     """
     from stable_baselines3.common.vec_env import VecEnv
@@ -307,28 +344,31 @@ def collect_demonstrations(
     if n_episodes < 1:
         raise ValueError(f"n_episodes must be >= 1, got {n_episodes}")
     if isinstance(env, VecEnv):
-        if demonstrator is not None:
-            raise ValueError("a VecEnv's DemonstrationCollector envs bring their own demonstrator; pass None")
+        if demonstrator is not None or learner is not None:
+            raise ValueError("a VecEnv's DemonstrationCollector envs bring their own demonstrator and take no "
+                             "learner; pass neither")
         n = env.num_envs
 
         def run(plans: list[ColumnPlan]) -> list[ColumnRollout]:
             return list(env.env_method("demonstration_rollout", plans))
     else:
-        n = 1
+        if n_columns < 1:
+            raise ValueError(f"n_columns must be >= 1, got {n_columns}")
+        n = n_columns
         local = demonstrator if demonstrator is not None else RouteFollower()
 
         def run(plans: list[ColumnPlan]) -> list[ColumnRollout]:
-            return [rollout_column(env, local, plans[0])]
+            return [rollout_column(env, local, plan, learner) for plan in plans]
 
     counts = [len(range(c, n_episodes, n)) for c in range(n)]
-    plans = [ColumnPlan(seed + c, n, counts[c], None, column_noise_state(seed, c), rudder_noise, speed_noise)
-             for c in range(n)]
+    plans = [ColumnPlan(seed + c, n, counts[c], None, column_noise_state(seed, c), rudder_noise, speed_noise,
+                        expert_prob) for c in range(n)]
     columns = run(plans)
     rows = max(col.n_steps for col in columns)
     if any(col.n_steps < rows for col in columns):
         # Fill the shorter columns with their next episodes, cut at the longest column's end.
         fill = [ColumnPlan(seed + c + n * counts[c], n, None, rows - col.n_steps, col.noise_state, rudder_noise,
-                           speed_noise) for c, col in enumerate(columns)]
+                           speed_noise, expert_prob) for c, col in enumerate(columns)]
         for col, extra in zip(columns, run(fill)):
             col.episodes.extend(extra.episodes)
             col.noise_state = extra.noise_state
@@ -366,7 +406,27 @@ def seed_replay_buffer(
     # A separate copy for an actor regulariser (TESAC's ``bc_alpha``): the main buffer overwrites it in time.
     demo = FrameReplayBuffer(rows * n, buffer.observation_space, buffer.action_space, device=buffer.device,
                              n_envs=n, seed=seed)
-    streams = [(t for episode in col.episodes for t in episode.transitions()) for col in columns]
+    add_columns(model, columns, [buffer, demo])
+    model.demo_buffer = demo
+    own = [e for col in columns for e in col.episodes if e.seed < seed + n_episodes]
+    own_steps = sum(len(e.actions) for e in own)
+    return {"episodes": n_episodes, "transitions": rows * n, "success_rate": sum(e.success for e in own) / n_episodes,
+            "extra_transitions": rows * n - own_steps}
+
+
+def add_columns(model: Any, columns: Sequence[ColumnRollout], buffers: Sequence[Any], labelled: bool = False) -> int:
+    """Add equal-length columns of episodes to buffers of ``len(columns)`` env columns, one row per step.
+
+    :param model: the model (its policy scales the actions into the buffer's range).
+    :param columns: from :func:`collect_demonstrations`.
+    :param buffers: the buffers that receive every row.
+    :param labelled: store the demonstrator's labels as the actions (:meth:`EpisodeRecord.transitions`).
+    :return: the rows added.
+    """
+    rows = columns[0].n_steps
+    if any(col.n_steps != rows for col in columns):
+        raise ValueError(f"columns must have equal lengths, got {[col.n_steps for col in columns]}")
+    streams = [(t for episode in col.episodes for t in episode.transitions(labelled)) for col in columns]
     for _ in range(rows):
         steps = [next(s) for s in streams]
         obs = {k: np.stack([step[0][k] for step in steps]) for k in steps[0][0]}
@@ -375,16 +435,12 @@ def seed_replay_buffer(
         rewards = np.array([step[3] for step in steps])
         dones = np.array([step[4] for step in steps])
         infos = [step[5] for step in steps]
-        buffer.add(obs, next_obs, actions, rewards, dones, infos)
-        demo.add(obs, next_obs, actions, rewards, dones, infos)
-    model.demo_buffer = demo
-    own = [e for col in columns for e in col.episodes if e.seed < seed + n_episodes]
-    own_steps = sum(len(e.actions) for e in own)
-    return {"episodes": n_episodes, "transitions": rows * n, "success_rate": sum(e.success for e in own) / n_episodes,
-            "extra_transitions": rows * n - own_steps}
+        for buffer in buffers:
+            buffer.add(obs, next_obs, actions, rewards, dones, infos)
+    return rows
 
 
-def pretrain_actor(model: Any, n_steps: int, batch_size: int = 64) -> list[float]:
+def pretrain_actor(model: Any, n_steps: int, batch_size: int = 64, buffer: Any = None) -> list[float]:
     """Behaviour cloning of the actor on the replay buffer's transitions (run right after seeding, when the
     buffer holds only demonstrations): maximise the log-likelihood of the stored actions under the actor's
     squashed Gaussian, so both its mean and its spread are fitted to the demonstrations. (Fitting the mean
@@ -396,18 +452,20 @@ def pretrain_actor(model: Any, n_steps: int, batch_size: int = 64) -> list[float
     :param model: an SB3 SAC-family model.
     :param n_steps: gradient steps (>= 1).
     :param batch_size: minibatch size.
+    :param buffer: the transitions to clone (default the replay buffer; DAgger clones its labelled dataset).
     :return: the negative log-likelihood of every step.
     """
 
     if n_steps < 1:
         raise ValueError(f"n_steps must be >= 1, got {n_steps}")
-    if model.replay_buffer is None or model.replay_buffer.size() == 0:
+    buffer = model.replay_buffer if buffer is None else buffer
+    if buffer is None or buffer.size() == 0:
         raise ValueError("pretrain_actor needs a seeded replay buffer (see seed_replay_buffer)")
     model.policy.set_training_mode(True)
     actor = model.actor
     losses = []
     for _ in range(n_steps):
-        data = model.replay_buffer.sample(batch_size, env=model._vec_normalize_env)
+        data = buffer.sample(batch_size, env=model._vec_normalize_env)
         mean, log_std, _ = actor.get_action_dist_params(data.observations)
         dist = actor.action_dist.proba_distribution(mean, log_std)
         # Clipped demonstration actions sit on ±1, where the inverse tanh diverges.

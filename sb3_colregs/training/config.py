@@ -37,7 +37,8 @@ DEMO_CONTROLLERS = ("route", "colregs", "orca", "dwa")
 #: The curriculum switches the scenario of a ColregsNav env, so it needs an env id that accepts every scenario.
 CURRICULUM_ENVS = ("ColregsStatic-v0", "ColregsNav-v0")
 
-_INT_FIELDS = ("seed", "eval_freq", "eval_episodes", "save_freq", "curriculum_start", "demo_episodes",
+_INT_FIELDS = ("seed", "eval_freq", "eval_episodes", "save_freq", "curriculum_start", "demo_episodes", "dagger_rounds",
+               "dagger_episodes",
                "critic_warmup", "bc_steps", "threads", "verbose")
 _OPTIONAL_INT_FIELDS = ("n_timesteps", "n_envs", "learning_starts", "buffer_size")
 _BOOL_FIELDS = ("curriculum", "prioritized_replay", "progress", "save_replay_buffer")
@@ -121,6 +122,12 @@ class TrainConfig:
     :param critic_warmup: critic-only SAC steps on the demonstrations after ``bc_steps`` (needs ``demo_episodes``).
     :param bc_steps: behaviour-clone the demonstrations into the actor for this many steps before SAC (needs
         ``demo_episodes``).
+    :param dagger_rounds: DAgger rounds after the cloning (:mod:`sb3_colregs.tesac.dagger`): the cloned actor
+        drives, the demonstrator labels its states, the actor is cloned again on all labelled data for ``bc_steps``
+        (needs ``bc_steps`` and a classical ``demo_controller``); 0 (default): none.
+    :param dagger_episodes: episodes per DAgger round (0: ``demo_episodes``).
+    :param dagger_beta: β of the first DAgger round (the probability that a step executes the demonstrator's
+        action); round ``i`` uses β ** i.
     :param prioritized_replay: False trains with uniform replay (the PER ablation, CLI ``--no-per``; TE-SAC only).
     :param learning_starts: override of the hyperparameter file's ``learning_starts``.
     :param buffer_size: override of the replay buffer size.
@@ -169,6 +176,9 @@ class TrainConfig:
     bc_alpha: float | None = None
     critic_warmup: int = 0
     bc_steps: int = 0
+    dagger_rounds: int = 0
+    dagger_episodes: int = 0
+    dagger_beta: float = 0.5
     prioritized_replay: bool = True
     learning_starts: int | None = None
     buffer_size: int | None = None
@@ -280,6 +290,16 @@ class TrainConfig:
             raise TrainConfigError("bc_alpha", "{bc_alpha} must be > 0 and needs {demo_episodes}")
         if self.critic_warmup < 0 or (self.critic_warmup and not self.demo_episodes):
             raise TrainConfigError("critic_warmup", "{critic_warmup} must be >= 0 and needs {demo_episodes}")
+        if self.dagger_rounds < 0 or (self.dagger_rounds and not self.bc_steps):
+            raise TrainConfigError("dagger_rounds", "{dagger_rounds} must be >= 0 and needs {bc_steps}")
+        if self.dagger_rounds and self.demo_controller == "route":
+            raise TrainConfigError("dagger_rounds", "{dagger_rounds} needs a classical {demo_controller} (the route "
+                                   "follower labels only the route, not the states the actor drifts to), got 'route'")
+        if self.dagger_episodes < 0:
+            raise TrainConfigError("dagger_episodes", "{dagger_episodes} must be >= 0 (0: {demo_episodes})")
+        if not (_is_finite_number(self.dagger_beta) and 0.0 <= self.dagger_beta < 1.0):
+            raise TrainConfigError("dagger_beta", "{dagger_beta} must be a number in [0, 1), got {value!r}",
+                                   value=self.dagger_beta)
         if self.curriculum and self.env_id not in CURRICULUM_ENVS:
             raise TrainConfigError("curriculum", "{curriculum} switches scenarios of ColregsNav: use {env_id} "
                                    "ColregsStatic-v0 (or ColregsNav-v0)")

@@ -25,7 +25,7 @@ import json
 import shutil
 import sys
 import time
-from dataclasses import dataclass, replace
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -51,6 +51,7 @@ from sb3_colregs.training.vec_env import (
     EVAL_SEED_OFFSET,
     build_demo_vec_env,
     build_vec_env,
+    make_demo_env,
 )
 
 __all__ = ["TrainResult", "resolve_model", "train"]
@@ -280,11 +281,37 @@ def _seed_with_demonstrations(model: Any, config: TrainConfig, env_kwargs: dict[
     if config.bc_steps:
         losses = pretrain_actor(model, config.bc_steps, batch_size=model.batch_size)
         stats.update(bc_steps=config.bc_steps, bc_loss_first=losses[0], bc_loss_last=float(np.mean(losses[-50:])))
+    if config.dagger_rounds:
+        stats["dagger"] = _dagger(model, config, env_kwargs)
     if config.critic_warmup:
         losses = pretrain_critic(model, config.critic_warmup, batch_size=model.batch_size)
         stats.update(critic_warmup=config.critic_warmup, critic_loss_last=float(np.mean(losses[-50:])))
     print(f"replay buffer seeded with {stats}")
     return stats
+
+
+def _dagger(model: Any, config: TrainConfig, env_kwargs: dict[str, Any]) -> list[dict[str, Any]]:
+    """The DAgger rounds of ``config`` on the cloned actor, in one local env (:mod:`sb3_colregs.tesac.dagger`); their
+    reset seeds follow the demonstrations'.
+
+    :return: one record per round (written to ``config.yml``).
+    """
+    from sb3_colregs.tesac.dagger import dagger
+
+    env = make_demo_env(config.env_id, 0, env_kwargs, config.demo_controller)
+    try:
+        rounds = dagger(model, env.env, env.demonstrator, config.dagger_rounds,
+                        config.dagger_episodes or config.demo_episodes,
+                        seed=config.seed + DEMO_SEED_OFFSET + config.demo_episodes, bc_steps=config.bc_steps,
+                        beta=config.dagger_beta, batch_size=model.batch_size)
+    finally:
+        env.close()
+    records = [{**asdict(r), "label_gap": list(r.label_gap)} for r in rounds]
+    for r in records:
+        print(f"DAgger round {r['round']}: beta {r['beta']:.3f}, {r['transitions']} labelled transitions, actor drove "
+              f"{100 * r['learner_share']:.0f} % of the steps, success {100 * r['success_rate']:.0f} %, "
+              f"|actor - label| {r['label_gap'][0]:.3f} / {r['label_gap'][1]:.3f}, bc loss {r['bc_loss_last']:.3f}")
+    return records
 
 
 def _run_record(
