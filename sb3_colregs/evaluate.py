@@ -27,6 +27,24 @@ or 130).
 CPA marked and labelled with the role, the verdict, the failed rules and the CPA range
 (:mod:`sb3_colregs.evaluation.episode_plot`). They are drawn as the episodes finish, after each episode's record is
 written; a picture that cannot be drawn is reported and the run goes on.
+
+**Team tasks.** A team task (``area_defense``, ``escort``, ``pursuit_evasion``) or a registered team id
+(``ColregsAreaDefense2v2-v0`` …) as ``--env`` evaluates team learners against named opponents:
+
+    python -m sb3_colregs.evaluate --env ColregsAreaDefense2v2-v0 --controller runs/team/model.zip \
+        --controller random --controller zone_guard --opponents direct_rush split_rush evasive \
+        --held-out gap_runner --episodes 20 --seeds 1000 --out runs/eval_team
+
+``--controller`` is then a learner of the learning team (``random``, a heuristic of that side, a model zip, or
+``tesac`` / ``sac`` with ``--model``) and ``--opponents`` the heuristics (or model zips) of the other side; every
+learner plays every opponent on the same seeded episodes (reset seeds as above). ``--held-out`` opponents (added
+to the opponents) are those not met in training: the strategy degradation rate is the drop of the pooled win rate
+from the others to them. Outputs in ``--out``: ``episodes.jsonl`` (as episodes finish), ``results.json``,
+``results.md``, ``results.csv`` (per learner and opponent: win / loss / draw with 95 % Wilson intervals, end
+reasons, team–team and team–neutral collisions, COLREGs compliance towards the neutrals, energy, episode length),
+``episodes.csv``, ``win_rates.png`` and in ``episodes/`` the pictures of the first ``--episode-plots`` episodes of
+each learner, opponent and seed, ``<learner>_vs_<opponent>_seed<S>_ep<E>.png``
+(:mod:`sb3_colregs.evaluation.team_plots`). A bad name fails before any episode runs.
 """
 
 from __future__ import annotations
@@ -51,6 +69,7 @@ from sb3_colregs.evaluation.episode_plot import EpisodePlotter
 from sb3_colregs.evaluation.outputs import print_tables, write_episodes_csv, write_results_json, write_summary_csv
 from sb3_colregs.evaluation.plots import plot_metrics, plot_trajectories
 from sb3_colregs.evaluation.runner import Job, run_evaluation
+from sb3_colregs.teams import TASKS, TEAM_ENV_IDS
 
 IMAZU_ENV = "ColregsImazu-v0"
 #: Default of ``--episode-plots``: two pictures per controller and seed cost a second or two each next to episodes
@@ -66,11 +85,20 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="python -m sb3_colregs.evaluate", description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--controller", action="append", default=[], metavar="KIND",
-                   help=f"controller to evaluate, repeatable: {', '.join(KINDS)}")
+                   help=f"controller to evaluate, repeatable: {', '.join(KINDS)}; on a team env a learner of the "
+                        "learning team: random, a heuristic of its side, a model zip (or tesac/sac with --model)")
     p.add_argument("--model", action="append", default=[], metavar="PATH",
                    help="model zip of each learned controller, in order (or one per --controller, 'none' for the "
                         "classical ones: orca, dwa, colregs)")
-    p.add_argument("--env", default="ColregsCrossing-v0", help="Gymnasium env id (default ColregsCrossing-v0)")
+    p.add_argument("--env", default="ColregsCrossing-v0",
+                   help="Gymnasium env id (default ColregsCrossing-v0), or a team task / registered team id "
+                        f"({', '.join(TEAM_ENV_IDS)})")
+    p.add_argument("--opponents", nargs="+", default=None, metavar="NAME",
+                   help="team envs: heuristics (or model zips) of the other side that every learner plays "
+                        "(default: every heuristic of that side but hold_course)")
+    p.add_argument("--held-out", nargs="+", default=None, metavar="NAME",
+                   help="team envs: opponents not met in training (added to --opponents); reports the strategy "
+                        "degradation rate, the drop of the win rate from the other opponents to these")
     p.add_argument("--episodes", type=int, default=10, help="episodes per seed (per case for Imazu), >= 1")
     p.add_argument("--seeds", type=int, nargs="*", default=[0], help="evaluation seeds (>= 0)")
     p.add_argument("--cases", type=int, nargs="+", default=None, help=f"Imazu cases (1-22) with --env {IMAZU_ENV}")
@@ -141,16 +169,8 @@ def _labels(kinds: list[str], models: list[str | None]) -> list[str]:
     return labels
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Run the CLI; returns the exit code (0 ok, 1 some episode crashed, 130 interrupted)."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    kinds = [k.lower() for k in args.controller]
-    if not kinds:
-        parser.error(f"give at least one --controller ({', '.join(KINDS)})")
-    for k in kinds:
-        if k not in KINDS:
-            parser.error(f"unknown controller {k!r}; choose from {', '.join(KINDS)}")
+def _check_common(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """The checks of the flags that the single-ship and the team paths share."""
     if not args.seeds:
         parser.error("--seeds: the seed list is empty; give at least one seed")
     if any(s < 0 for s in args.seeds):
@@ -167,6 +187,65 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error("--episode-plots-failed needs --episode-plots N >= 1 (N pictures per controller and seed)")
     if args.threads < 1:
         parser.error(f"--threads must be >= 1, got {args.threads}")
+
+
+def _prepare_out(parser: argparse.ArgumentParser, out: Path, overwrite: bool) -> Path:
+    """Create the output folder (after every check passed) and return its fresh ``episodes.jsonl`` path."""
+    jsonl = out / "episodes.jsonl"
+    if out.exists() and not out.is_dir():
+        parser.error(f"--out {str(out)!r} is a file, not a folder")
+    if jsonl.exists() and not overwrite:
+        # A finished evaluation can cost hours: never delete its episodes without being told to.
+        parser.error(f"--out {str(out)!r} already holds episodes.jsonl from an earlier run; choose another folder "
+                     "or pass --overwrite to replace it")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        parser.error(f"--out {str(out)!r}: cannot create the folder: {exc}")
+    jsonl.unlink(missing_ok=True)
+    if overwrite and (out / EPISODE_FOLDER).is_dir():
+        # The earlier run's pictures would pass for this run's.
+        for old in (out / EPISODE_FOLDER).glob("*.png"):
+            old.unlink()
+    return jsonl
+
+
+def _team_main(parser: argparse.ArgumentParser, args: argparse.Namespace, command: list[str]) -> int:
+    """The team path (module docstring, "Team tasks"): every check, then the folder, then the episodes."""
+    for flag, value in (("--cases", args.cases), ("--fallback", args.fallback)):
+        if value is not None:
+            parser.error(f"{flag} is only valid with a single-ship env, not the team env {args.env!r}")
+    _check_common(parser, args)
+    from sb3_colregs.evaluation.team_cli import plan_team_evaluation, run_team_plan  # torch only when asked for
+
+    try:
+        plan = plan_team_evaluation(args.env, _opts(parser, args.opt), args.controller, args.model, args.opponents,
+                                    args.held_out or [], args.threads)
+    except ValueError as exc:
+        parser.error(str(exc))
+    jsonl = _prepare_out(parser, args.out, args.overwrite)
+    return run_team_plan(plan, args.out, jsonl, command=command, seeds=args.seeds, episodes=args.episodes,
+                         max_steps=args.max_steps, episode_plots=0 if args.no_plots else args.episode_plots,
+                         failed_only=args.episode_plots_failed, plots=not args.no_plots,
+                         progress=not args.no_progress, episode_folder=EPISODE_FOLDER)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the CLI; returns the exit code (0 ok, 1 some episode crashed, 130 interrupted)."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    command = ["python", "-m", "sb3_colregs.evaluate", *(sys.argv[1:] if argv is None else list(argv))]
+    if args.env in TASKS or args.env in TEAM_ENV_IDS:
+        return _team_main(parser, args, command)
+    if args.opponents is not None or args.held_out is not None:
+        parser.error(f"--opponents and --held-out are for team envs ({', '.join(TEAM_ENV_IDS)}), not {args.env!r}")
+    kinds = [k.lower() for k in args.controller]
+    if not kinds:
+        parser.error(f"give at least one --controller ({', '.join(KINDS)})")
+    for k in kinds:
+        if k not in KINDS:
+            parser.error(f"unknown controller {k!r}; choose from {', '.join(KINDS)}")
+    _check_common(parser, args)
     models = _pair_models(parser, kinds, list(args.model))
     if any(k in LEARNED_KINDS for k in kinds):
         import torch
@@ -174,7 +253,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         torch.set_num_threads(args.threads)
     if args.env not in gym.registry:
         parser.error(f"unknown env {args.env!r}; registered ColregsNav envs: "
-                     f"{sorted(e for e in gym.registry if e.startswith('Colregs'))}")
+                     f"{sorted(e for e in gym.registry if e.startswith('Colregs'))}; team tasks: "
+                     f"{sorted(TEAM_ENV_IDS)} or {list(TASKS)}")
     opts = _opts(parser, args.opt)
     imazu = args.env == IMAZU_ENV
     cases: list[int] | None = None
@@ -208,22 +288,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     jobs = [Job(label, c) for label, c in zip(labels, controllers)]
 
     out: Path = args.out
-    jsonl = out / "episodes.jsonl"
-    if out.exists() and not out.is_dir():
-        parser.error(f"--out {str(out)!r} is a file, not a folder")
-    if jsonl.exists() and not args.overwrite:
-        # A finished evaluation can cost hours: never delete its episodes without being told to.
-        parser.error(f"--out {str(out)!r} already holds episodes.jsonl from an earlier run; choose another folder "
-                     "or pass --overwrite to replace it")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        parser.error(f"--out {str(out)!r}: cannot create the folder: {exc}")
-    jsonl.unlink(missing_ok=True)
-    if args.overwrite and (out / EPISODE_FOLDER).is_dir():
-        # The earlier run's pictures would pass for this run's.
-        for old in (out / EPISODE_FOLDER).glob("*.png"):
-            old.unlink()
+    jsonl = _prepare_out(parser, out, args.overwrite)
     console = Console()
     total = len(jobs) * len(args.seeds) * args.episodes * (len(cases) if cases else 1)
     progress = Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
@@ -255,7 +320,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         "interrupted": run.interrupted,
         "episode_plots": 0 if args.no_plots else args.episode_plots, "episode_plots_failed": args.episode_plots_failed,
     }
-    command = ["python", "-m", "sb3_colregs.evaluate", *(sys.argv[1:] if argv is None else list(argv))]
     write_results_json(out / "results.json", command=command, settings=settings, summary=summary,
                        records=run.records, per_case=cases_summary)
     write_summary_csv(out / "results.csv", summary)

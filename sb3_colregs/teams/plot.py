@@ -4,9 +4,12 @@
 north-up (east x, north y, km, equal aspect): islands filled; the defended zone, the escape circle or the escorted
 ship's route and destination; every track with its start ○ — blue team in blues, red team in reds, the escorted
 ship green, neutrals grey — and at each team ship's last position a mark of its status (● active, ✕ captured,
-✖ collided or aground, ▲ escaped); capture circles around the blue ships' last positions. The title gives the
-task, the sizes, the outcome for the learning team and why, the time, and the learning team's COLREGs compliance
-towards the neutrals.
+✖ collided or aground, ▲ escaped; ◆ at the escorted ship's end, ☆ at a neutral's); capture circles around the
+blue ships' last positions. The title gives the task, the sizes, the outcome for the learning team and why, the
+time, and the learning team's COLREGs compliance towards the neutrals.
+
+Each track is a line with a gid, so that tests and scripts can find it: ``track_<agent>`` for a team ship (e.g.
+``track_defender_0``), ``track_escorted`` and ``track_neutral_<k>`` for the k-th neutral.
 """
 
 from __future__ import annotations
@@ -27,11 +30,12 @@ _STATUS_MARK = {"active": "o", "captured": "x", "collided": "X", "grounded": "X"
                 "escaped": "^"}
 
 
-def plot_team_episode(env: Any, title: str | None = None) -> Figure:
+def plot_team_episode(env: Any, title: str | None = None, heading: str | None = None) -> Figure:
     """Draw the env's present episode (module docstring).
 
     :param env: a :class:`~sb3_colregs.teams.env.ColregsTeamEnv` after ``reset`` (usually at the episode's end).
     :param title: replaces the default title.
+    :param heading: a first title line above the default title (e.g. who played whom, the seed and episode).
     :return: the figure (Agg canvas attached; ``fig.savefig`` works).
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -65,20 +69,23 @@ def plot_team_episode(env: Any, title: str | None = None) -> Figure:
         ax.plot(g[1], g[0], marker="*", ms=14, color="#31a354", zorder=4, ls="none", label="destination")
     names = list(env.side_agents["blue"]) + list(env.side_agents["red"])
     status = env.status
-    for r in layout.neutrals:
+    for k, r in enumerate(layout.neutrals):
         ax.plot(pos[:, r, 1], pos[:, r, 0], color="#969696", lw=1.0, zorder=2,
-                label="neutral" if r == layout.neutrals[0] else None)
+                label="neutral" if r == layout.neutrals[0] else None, gid=f"track_neutral_{k}")
         ax.plot(pos[0, r, 1], pos[0, r, 0], "o", mfc="none", color="#969696", zorder=3)
+        ax.plot(pos[-1, r, 1], pos[-1, r, 0], "*", color="#969696", ms=8, zorder=3)
     if layout.escorted is not None:
         e = layout.escorted
-        ax.plot(pos[:, e, 1], pos[:, e, 0], color="#31a354", lw=2.0, zorder=3, label="escorted")
+        ax.plot(pos[:, e, 1], pos[:, e, 0], color="#31a354", lw=2.0, zorder=3, label="escorted", gid="track_escorted")
         ax.plot(pos[0, e, 1], pos[0, e, 0], "o", mfc="none", color="#31a354", zorder=3)
+        ax.plot(pos[-1, e, 1], pos[-1, e, 0], "D", color="#31a354", ms=6, zorder=4)
     for r in layout.team_rows:
         blue = r < layout.n_blue
         colour = (BLUES if blue else REDS)[(r if blue else r - layout.n_blue) % 6]
         name = names[r]
         st = status[name]
-        ax.plot(pos[:, r, 1], pos[:, r, 0], color=colour, lw=1.6, zorder=3, label=f"{name} ({st})")
+        ax.plot(pos[:, r, 1], pos[:, r, 0], color=colour, lw=1.6, zorder=3, label=f"{name} ({st})",
+                gid=f"track_{name}")
         ax.plot(pos[0, r, 1], pos[0, r, 0], "o", mfc="none", color=colour, zorder=4)
         ax.plot(pos[-1, r, 1], pos[-1, r, 0], _STATUS_MARK.get(st, "o"), color=colour, ms=9, zorder=5)
         if blue and st == "active":
@@ -92,6 +99,8 @@ def plot_team_episode(env: Any, title: str | None = None) -> Figure:
                 else "no encounter with neutrals")
         title = (f"{env.task} {layout.n_blue} v {layout.n_red}, {env.learning_team} learning: {outcome}{reason}\n"
                  f"t = {world.time:.0f} s, {comp}")
+        if heading:
+            title = f"{heading}\n{title}"
     ax.set_title(title, fontsize=10)
     n0, n1, e0, e1 = (a / 1000.0 for a in world.chart.area)
     ax.set_xlim(e0, e1)

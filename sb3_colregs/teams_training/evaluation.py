@@ -22,7 +22,7 @@ from sb3_colregs.teams import make_heuristic, make_team_env
 from sb3_colregs.teams.metrics import outcome_rates
 from sb3_colregs.teams.view import TeamView
 
-__all__ = ["RandomTeamPolicy", "evaluate_team", "learner_policy", "strategy_degradation"]
+__all__ = ["RandomTeamPolicy", "evaluate_team", "learner_policy", "play_team_episode", "strategy_degradation"]
 
 
 class RandomTeamPolicy:
@@ -56,6 +56,33 @@ def learner_policy(spec: str, seed: int = 0) -> Any:
     return make_heuristic(spec)
 
 
+def play_team_episode(env: Any, learner: Any, reset_seed: int, rng: np.random.Generator,
+                      max_steps: int = 100_000) -> dict[str, Any]:
+    """Play one episode of ``env`` with ``learner`` driving the learning team, to its end.
+
+    :param env: a :class:`~sb3_colregs.teams.env.ColregsTeamEnv` (its opponent already set).
+    :param learner: a team policy of the learning side (``act(view, rng)``, optional ``reset``).
+    :param reset_seed: the env's reset seed (the layout, the neutrals, the opponent's randomness).
+    :param rng: the generator handed to the learner.
+    :param max_steps: guard against an episode that never ends (RuntimeError).
+    :return: ``info["episode_metrics"]`` of the last step (:class:`~sb3_colregs.teams.metrics.TeamEpisodeMetrics`
+        as a dict); the env still holds the finished episode (its world, layout and statuses), e.g. to picture it.
+    """
+    env.reset(seed=int(reset_seed))
+    side = env.learning_team
+    if callable(getattr(learner, "reset", None)):
+        learner.reset(env.team_view(side), rng)
+    info: dict[str, Any] = {}
+    for _ in range(max_steps):
+        if not env.agents:
+            break
+        _, _, _, _, infos = env.step(learner.act(env.team_view(side), rng))
+        info = next(iter(infos.values()))
+    if env.agents or "episode_metrics" not in info:
+        raise RuntimeError(f"the team episode did not end within max_steps = {max_steps}")
+    return info["episode_metrics"]
+
+
 def evaluate_team(learner: Any, task: str, opponents: Sequence[str], n_episodes: int, seed: int = 0,
                   **env_kwargs: Any) -> dict[str, dict[str, Any]]:
     """Outcome rates and team metrics of ``learner`` against each opponent (module docstring).
@@ -86,19 +113,8 @@ def evaluate_team(learner: Any, task: str, opponents: Sequence[str], n_episodes:
 
             name, opponent = Path(opponent).stem, SnapshotPolicy.load(opponent)
         env = make_team_env(task, opponent=opponent, **env_kwargs)
-        episodes = []
-        for i in range(n_episodes):
-            env.reset(seed=seed + i)
-            rng = np.random.default_rng((seed, i))
-            side = env.learning_team
-            if callable(getattr(learner, "reset", None)):
-                learner.reset(env.team_view(side), rng)
-            info: dict[str, Any] = {}
-            while env.agents:
-                actions = learner.act(env.team_view(side), rng)
-                _, _, _, _, infos = env.step(actions)
-                info = next(iter(infos.values()))
-            episodes.append(info["episode_metrics"])
+        episodes = [play_team_episode(env, learner, seed + i, np.random.default_rng((seed, i)))
+                    for i in range(n_episodes)]
         res = outcome_rates(episodes)
         reasons: dict[str, int] = {}
         for ep in episodes:
