@@ -158,10 +158,11 @@ def print_team_tables(summary: dict[str, dict[str, dict[str, Any]]], degradation
     console = console or Console()
     table = Table(title=title)
     for i, col in enumerate(TABLE_COLUMNS):
-        table.add_column(col, justify="left" if i < 2 else "right")
+        table.add_column(col, justify="left" if i < 2 else "right", no_wrap=True)
     for row in team_rows(summary, held_out):
         table.add_row(*row)
-    console.print(table)
+    # Eleven columns of intervals do not fit 80 characters; a wider table stays readable in a log file.
+    console.print(table, width=max(console.width, 190))
     for learner, d in degradation.items():
         console.print(f"{learner}: win rate {100 * d['seen_win_rate']:.1f} % against {', '.join(d['seen'])}, "
                       f"{100 * d['unseen_win_rate']:.1f} % against held-out {', '.join(d['unseen'])}: strategy "

@@ -61,8 +61,9 @@ def plot_team_rates(summary: dict[str, dict[str, dict[str, Any]]], path: str | P
                     continue
                 r = 100.0 * c[outcome]["rate"]
                 rate.append(r)
-                lo.append(r - 100.0 * c[outcome]["ci95"][0])
-                hi.append(100.0 * c[outcome]["ci95"][1] - r)
+                # Clipped at 0: at k = 0 or k = n an interval end equals the rate up to rounding.
+                lo.append(max(0.0, r - 100.0 * c[outcome]["ci95"][0]))
+                hi.append(max(0.0, 100.0 * c[outcome]["ci95"][1] - r))
             bars = ax.bar(x + (i - (len(learners) - 1) / 2) * width, rate, width, yerr=[lo, hi], capsize=3,
                           color=colours[i], label=learner, gid=f"{outcome}_{learner}")
             for bar, opp in zip(bars, opponents):
