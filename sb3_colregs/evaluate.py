@@ -44,7 +44,9 @@ from the others to them. Outputs in ``--out``: ``episodes.jsonl`` (as episodes f
 reasons, team–team and team–neutral collisions, COLREGs compliance towards the neutrals, energy, episode length),
 ``episodes.csv``, ``win_rates.png`` and in ``episodes/`` the pictures of the first ``--episode-plots`` episodes of
 each learner, opponent and seed, ``<learner>_vs_<opponent>_seed<S>_ep<E>.png``
-(:mod:`sb3_colregs.evaluation.team_plots`). A bad name fails before any episode runs.
+(:mod:`sb3_colregs.evaluation.team_plots`; with ``--episode-plots-failed`` the first ones with a non-compliant
+encounter of the learning team with a neutral). A bad name fails before any episode runs; ``--cases`` and
+``--fallback`` are refused and ``--samples`` is not used.
 """
 
 from __future__ import annotations
@@ -109,7 +111,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="wrap every controller in the safety fallback (sb3_colregs.control.fallback): below a sensing "
                         "health of 0.5 the COLREGs expert (or hold course at half speed) drives; use with "
                         "--opt observation=fused")
-    p.add_argument("--samples", type=int, default=3, help="sample episodes per controller in trajectories.png")
+    p.add_argument("--samples", type=int, default=3,
+                   help="sample episodes per controller in trajectories.png (single-ship envs)")
     p.add_argument("--max-steps", type=int, default=100_000, help="per-episode step guard")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--threads", type=int, default=1,

@@ -3,6 +3,12 @@
 Each ``--learner`` (a model zip, ``random`` or a heuristic of the learning side) plays ``--episodes`` seeded
 episodes against each ``--opponents`` heuristic; the table gives win / loss / draw rates with 95 % Wilson
 intervals, and ``--out`` writes them as JSON (:func:`sb3_colregs.teams_training.evaluation.evaluate_team`).
+Reset seeds are ``--seed + i``, as in the training evaluations and the shipped checkpoint's card.
+
+``python -m sb3_colregs.evaluate --env <team id> --controller ... --opponents ...`` is the full team path of the
+evaluation harness: the same rates per learner and opponent plus collisions, compliance, energy and episode length
+as ``results.md`` / ``results.json`` / ``results.csv``, every episode written as it ends, a win-rate plot and
+episode pictures (its module docstring, "Team tasks").
 """
 
 from __future__ import annotations

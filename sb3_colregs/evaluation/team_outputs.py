@@ -161,8 +161,10 @@ def print_team_tables(summary: dict[str, dict[str, dict[str, Any]]], degradation
         table.add_column(col, justify="left" if i < 2 else "right", no_wrap=True)
     for row in team_rows(summary, held_out):
         table.add_row(*row)
-    # Eleven columns of intervals do not fit 80 characters; a wider table stays readable in a log file.
-    console.print(table, width=max(console.width, 190))
+    # Eleven columns of intervals do not fit 80 characters (a log file's width): drawn at least 240 wide, a line
+    # may wrap on a narrow terminal but no cell is cut.
+    wide = console if console.width >= 240 else Console(file=console.file, width=240)
+    wide.print(table)
     for learner, d in degradation.items():
         console.print(f"{learner}: win rate {100 * d['seen_win_rate']:.1f} % against {', '.join(d['seen'])}, "
                       f"{100 * d['unseen_win_rate']:.1f} % against held-out {', '.join(d['unseen'])}: strategy "
