@@ -109,6 +109,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--dagger-beta", type=float, default=0.5,
                    help="probability that a step of DAgger round 1 executes the demonstrator's action; round i "
                         "uses beta**i (default 0.5)")
+    p.add_argument("--bc-labels", choices=("executed", "clean"), default="executed",
+                   help="cloning targets on the demonstrations: the executed (noisy) actions, default, or the "
+                        "demonstrator's clean actions")
     p.add_argument("--no-per", action="store_true", help="uniform replay instead of PER (ablation)")
     p.add_argument("--learning-starts", type=int, default=None)
     p.add_argument("--buffer-size", type=int, default=None)
@@ -152,7 +155,7 @@ def parse_args(argv: Sequence[str] | None = None) -> TrainConfig:
         bc_alpha=args.bc_alpha,
         critic_warmup=args.critic_warmup, bc_steps=args.bc_steps,
         dagger_rounds=args.dagger_rounds, dagger_episodes=args.dagger_episodes, dagger_beta=args.dagger_beta,
-        prioritized_replay=not args.no_per,
+        bc_labels=args.bc_labels, prioritized_replay=not args.no_per,
         learning_starts=args.learning_starts, buffer_size=args.buffer_size, device=args.device,
         threads=args.threads, env_kwargs=env_kwargs, progress=args.progress, verbose=args.verbose,
         save_replay_buffer=args.save_replay_buffer, resume=args.resume, obs_noise=args.obs_noise,

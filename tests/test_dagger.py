@@ -175,3 +175,23 @@ def test_train_with_dagger_on_two_envs_records_the_rounds_and_resumes(tmp_path) 
     resumed = train(resume_config(result.run_dir, n_timesteps=24))
     assert resumed.timesteps == 24
     assert load_state(find_resume_point(resumed.model_path))["demo_buffer"].size() == labelled // 2
+
+
+def test_clean_labels_keep_the_noise_out_of_the_cloning_copy_only():
+    env = _env()
+    model = TESAC("MultiInputPolicy", DummyVecEnv([_env]), buffer_size=3000, seed=0, device="cpu",
+                  policy_kwargs={"net_arch": [16]})
+    stats = seed_replay_buffer(model, env, n_episodes=1, seed=4, rudder_noise=0.1, speed_noise=0.2,
+                               clean_labels=True)
+    n = stats["transitions"]
+    clean = model.demo_buffer.actions[:n, 0].astype(np.float64)
+    executed = model.replay_buffer.actions[:n, 0].astype(np.float64)
+    # Oracle: the column's noise generator drawn in step order, the executed action = clip(label + noise).
+    rng = np.random.default_rng(4)
+    noise = np.stack([rng.normal(0.0, [0.1, 0.2]) for _ in range(n)])
+    np.testing.assert_allclose(executed, np.clip(clean + noise, -1, 1), atol=1e-6)
+    assert np.abs(clean[:, 1]).max() < 1e-6  # the route follower holds the speed command: no speed noise in labels
+    with pytest.raises(Exception, match="bc_labels"):
+        from sb3_colregs.training.config import TrainConfig
+
+        TrainConfig(algo="tesac", bc_labels="noisy")

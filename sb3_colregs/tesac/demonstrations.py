@@ -377,7 +377,7 @@ def collect_demonstrations(
 
 def seed_replay_buffer(
     model: Any, env: Any, n_episodes: int, seed: int, rudder_noise: float = 0.1,
-    speed_noise: float = 0.2, demonstrator: Demonstrator | None = None,
+    speed_noise: float = 0.2, demonstrator: Demonstrator | None = None, clean_labels: bool = False,
 ) -> dict[str, float]:
     """Add ``n_episodes`` noisy demonstration episodes to ``model.replay_buffer`` (module docstring), and a copy
     of them to ``model.demo_buffer`` (for TESAC's ``bc_alpha``).
@@ -390,6 +390,9 @@ def seed_replay_buffer(
     :param rudder_noise: σ of the Gaussian noise added to the rudder action.
     :param speed_noise: σ of the Gaussian noise added to the speed action.
     :param demonstrator: the demonstrator for a single env (default :class:`RouteFollower`).
+    :param clean_labels: the copy in ``model.demo_buffer`` stores the demonstrator's actions before the noise
+        (:attr:`EpisodeRecord.labels`) instead of the executed ones; the replay buffer always stores what was
+        executed. Cloning then fits the demonstrator, not its exploration noise (``--bc-labels clean``).
     :return: ``{"episodes", "transitions", "success_rate", "extra_transitions"}``: ``transitions`` over all
         columns, ``extra_transitions`` of them from the episodes that fill the shorter columns, ``success_rate``
         over the ``n_episodes`` episodes.
@@ -406,7 +409,11 @@ def seed_replay_buffer(
     # A separate copy for an actor regulariser (TESAC's ``bc_alpha``): the main buffer overwrites it in time.
     demo = FrameReplayBuffer(rows * n, buffer.observation_space, buffer.action_space, device=buffer.device,
                              n_envs=n, seed=seed)
-    add_columns(model, columns, [buffer, demo])
+    if clean_labels:
+        add_columns(model, columns, [buffer])
+        add_columns(model, columns, [demo], labelled=True)
+    else:
+        add_columns(model, columns, [buffer, demo])
     model.demo_buffer = demo
     own = [e for col in columns for e in col.episodes if e.seed < seed + n_episodes]
     own_steps = sum(len(e.actions) for e in own)

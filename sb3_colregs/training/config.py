@@ -37,6 +37,8 @@ DEMO_CONTROLLERS = ("route", "colregs", "orca", "dwa")
 #: The curriculum switches the scenario of a ColregsNav env, so it needs an env id that accepts every scenario.
 CURRICULUM_ENVS = ("ColregsStatic-v0", "ColregsNav-v0")
 
+#: Values of ``bc_labels``.
+BC_LABELS = ("executed", "clean")
 _INT_FIELDS = ("seed", "eval_freq", "eval_episodes", "save_freq", "curriculum_start", "demo_episodes", "dagger_rounds",
                "dagger_episodes",
                "critic_warmup", "bc_steps", "threads", "verbose")
@@ -128,6 +130,9 @@ class TrainConfig:
     :param dagger_episodes: episodes per DAgger round (0: ``demo_episodes``).
     :param dagger_beta: β of the first DAgger round (the probability that a step executes the demonstrator's
         action); round ``i`` uses β ** i.
+    :param bc_labels: what the cloning fits on the demonstrations: ``"executed"`` (default: the actions stepped,
+        with their exploration noise) or ``"clean"`` (the demonstrator's own actions, :mod:`sb3_colregs.tesac.dagger`
+        labels its rounds this way in either case).
     :param prioritized_replay: False trains with uniform replay (the PER ablation, CLI ``--no-per``; TE-SAC only).
     :param learning_starts: override of the hyperparameter file's ``learning_starts``.
     :param buffer_size: override of the replay buffer size.
@@ -179,6 +184,7 @@ class TrainConfig:
     dagger_rounds: int = 0
     dagger_episodes: int = 0
     dagger_beta: float = 0.5
+    bc_labels: str = "executed"
     prioritized_replay: bool = True
     learning_starts: int | None = None
     buffer_size: int | None = None
@@ -213,7 +219,8 @@ class TrainConfig:
         return self.hyperparams if self.hyperparams is not None else default_hyperparams_path(self.algo)
 
     def _check_types(self) -> None:
-        for name, choices in (("algo", ALGOS), ("vec_env", VEC_ENVS), ("demo_controller", DEMO_CONTROLLERS)):
+        for name, choices in (("algo", ALGOS), ("vec_env", VEC_ENVS), ("demo_controller", DEMO_CONTROLLERS),
+                              ("bc_labels", BC_LABELS)):
             if getattr(self, name) not in choices:
                 raise TrainConfigError(name, f"{{{name}}} must be one of {{choices}}, got {{value!r}}",
                                        choices=choices, value=getattr(self, name))

@@ -274,12 +274,15 @@ def _seed_with_demonstrations(model: Any, config: TrainConfig, env_kwargs: dict[
     # sb3_colregs.tesac.demonstrations: the demonstrator needs the env object, so it runs where the env lives).
     demo_env = build_demo_vec_env(config.env_id, model.n_envs, env_kwargs, config.demo_controller, config.vec_env)
     try:
-        stats = seed_replay_buffer(model, demo_env, config.demo_episodes, seed=config.seed + DEMO_SEED_OFFSET)
+        stats = seed_replay_buffer(model, demo_env, config.demo_episodes, seed=config.seed + DEMO_SEED_OFFSET,
+                                   clean_labels=config.bc_labels == "clean")
     finally:
         demo_env.close()
     stats["controller"] = config.demo_controller
     if config.bc_steps:
-        losses = pretrain_actor(model, config.bc_steps, batch_size=model.batch_size)
+        # Executed labels: the replay buffer holds exactly the demonstrations here (the historical recipe's draws).
+        source = model.demo_buffer if config.bc_labels == "clean" else None
+        losses = pretrain_actor(model, config.bc_steps, batch_size=model.batch_size, buffer=source)
         stats.update(bc_steps=config.bc_steps, bc_loss_first=losses[0], bc_loss_last=float(np.mean(losses[-50:])))
     if config.dagger_rounds:
         stats["dagger"] = _dagger(model, config, env_kwargs)
