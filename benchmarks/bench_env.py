@@ -1,7 +1,7 @@
 """Benchmark of the full ``env.step`` (world, coordinator, EKF radar fixes, reward, observation window, metrics).
 
     python benchmarks/bench_env.py [--steps 2000] [--repeats 5] [--warmup 200] [--case crossing random20]
-        [--backend numba python] [--opt observation=fused --opt sea_state=2 ...]
+        [--backend numba python] [--opt observation=fused --opt sea_state=2 ...] [--ratio]
 
 Cases: ``crossing`` is ``gymnasium.make("ColregsCrossing-v0")`` (5 vessels, max_vessels 8);
 ``random20`` is ``gymnasium.make("ColregsNav-v0", scenario="random", scenario_kwargs={"n_targets": 19},
@@ -18,6 +18,11 @@ around each ``env.step`` only) but is timed and reported separately. Each repeat
 over repeats of steps/s (also without the steps in which the coordinator replanned the global route, which
 cost ~0.1-1 s each), and the median reset time over every reset of the run. ``--backend`` runs the whole
 benchmark once per D* Lite backend of the coordinator's planner, one after the other in this process.
+
+``--ratio`` (issue #13's measure: env step ≤ 3× world step) also times ``World.step`` of the 5-ship crossing exactly
+as ``bench_world.py`` does (its ``bench``: scenario ``generate("crossing", default_rng(0))``, trajectory recorded as
+the env records it, fixed own-ship command, 50 warm-up steps, ``--steps`` timed), once before each env repeat, so
+that both see the same machine load; it prints the medians of both and the ratio of the µs per step.
 """
 
 from __future__ import annotations
@@ -33,6 +38,7 @@ import yaml
 
 import sb3_colregs  # noqa: F401  (registers the envs)
 from sb3_colregs.planning import dstar_lite
+from sb3_colregs.scenarios.generators import generate
 
 CASES: dict[str, dict[str, Any]] = {
     "crossing": {"id": "ColregsCrossing-v0"},
@@ -51,9 +57,11 @@ def _action(env: gym.Env, rng: np.random.Generator, controller: str, noise: floa
 
 
 def bench(case: str, steps: int, repeats: int, warmup: int, controller: str, noise: float, unwrapped: bool,
-          opts: dict[str, Any] | None = None) -> tuple[list[float], list[float], int, list[float], int]:
+          opts: dict[str, Any] | None = None, first: int = 0
+          ) -> tuple[list[float], list[float], int, list[float], int]:
     """Steps/s per repeat, every reset time (s), the number of episodes that ended during timing, steps/s per
-    repeat without the steps that replanned the global route, and the number of those steps."""
+    repeat without the steps that replanned the global route, and the number of those steps (repeats ``first``,
+    ``first + 1``, …: reset seed and action seed follow the repeat index)."""
     kwargs = {**CASES[case], **(opts or {})}
     env_id = kwargs.pop("id")
     rates: list[float] = []
@@ -61,7 +69,7 @@ def bench(case: str, steps: int, repeats: int, warmup: int, controller: str, noi
     episodes = 0
     calm: list[float] = []
     replans = 0
-    for r in range(repeats):
+    for r in range(first, first + repeats):
         env: gym.Env = gym.make(env_id, **kwargs)
         if unwrapped:
             env = env.unwrapped
@@ -105,6 +113,8 @@ def main() -> None:
     p.add_argument("--unwrapped", action="store_true", help="time env.unwrapped.step (no gymnasium wrappers)")
     p.add_argument("--backend", nargs="+", choices=dstar_lite.BACKENDS, default=["auto"],
                    help="D* Lite backend(s) of the coordinator's planner, measured one after the other")
+    p.add_argument("--ratio", action="store_true",
+                   help="also time World.step of the crossing (bench_world.py) before each env repeat; print the ratio")
     p.add_argument("--opt", action="append", default=[], metavar="KEY=VALUE",
                    help="gymnasium.make keyword argument (YAML value), repeatable, e.g. --opt observation=fused")
     args = p.parse_args()
@@ -123,10 +133,35 @@ def main() -> None:
         run_cases(args, warm.backend)
 
 
+def run_ratio(args: argparse.Namespace, case: str) -> None:
+    """World.step and env.step interleaved, one repeat of each in turn; medians and the ratio of µs/step."""
+    from bench_world import bench as bench_world  # benchmarks/ is sys.path[0] when this file runs as a script
+
+    spec = generate("crossing", np.random.default_rng(0))
+    world_rates, env_rates, calm_rates = [], [], []
+    replans = 0
+    for r in range(args.repeats):
+        world_rates.append(bench_world(spec, args.steps, 1, record=True)[0])
+        rates, _, _, calm, n_replan = bench(case, args.steps, 1, args.warmup, args.controller, args.noise,
+                                            args.unwrapped, args.opts, first=r)
+        env_rates += rates
+        calm_rates += calm
+        replans += n_replan
+    world, env, calm = (statistics.median(x) for x in (world_rates, env_rates, calm_rates))
+    print(f"  World.step crossing (record=True) {world:8.0f} steps/s  {1e6 / world:7.1f} µs/step")
+    print(f"  env.step   {case:23s} {env:8.0f} steps/s  {1e6 / env:7.1f} µs/step  "
+          f"({calm:.0f} steps/s without the {replans} steps that replanned)")
+    print(f"  ratio env/world: {world / env:.2f}x  (without the replanning steps {world / calm:.2f}x)")
+
+
 def run_cases(args: argparse.Namespace, backend: str) -> None:
     print(f"env.step, {args.steps} steps x {args.repeats} repeats after {args.warmup} warm-up steps, "
           f"controller={args.controller}{' (unwrapped)' if args.unwrapped else ''}, D* Lite backend {backend}"
           f"{', options ' + str(args.opts) if args.opts else ''}")
+    if args.ratio:
+        for case in args.case:
+            run_ratio(args, case)
+        return
     for case in args.case:
         rates, resets, episodes, calm, replans = bench(case, args.steps, args.repeats, args.warmup, args.controller,
                                                        args.noise, args.unwrapped, args.opts)

@@ -295,6 +295,9 @@ class ColregsNavEnv(gym.Env):
                                            cfg.land_range, cfg.sensor_range, cfg.observe_manoeuvre,
                                            confidence=self._fused)
         self._world_config = cfg.world_config()
+        #: Build the step's frame with the scalar builder (False: the numpy reference, for the tests).
+        self._fast_frames = True
+        self._open_sea = (float(cfg.land_range),) * cfg.n_sectors  # the land ranges without islands
         self.observation_space = self._builder.observation_space
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         self.world: World | None = None
@@ -431,7 +434,7 @@ class ColregsNavEnv(gym.Env):
         }
         if self._fused:
             info["sensing"] = self._sensing_info()
-        obs = self._builder.push(self._frame())
+        obs = self._push_frame()
         self._episode_over = terminated or truncated
         if terminated or truncated:
             if self.config.reward.compliance == "rules":
@@ -477,16 +480,35 @@ class ColregsNavEnv(gym.Env):
         )
 
     def _frame(self) -> dict[str, np.ndarray]:
+        """The present frame from the numpy reference builder (at reset; the oracle of :meth:`_push_frame`)."""
+        return self._builder.frame(*self._frame_inputs(reference=True))
+
+    def _push_frame(self) -> dict[str, np.ndarray]:
+        """Slide the observation window by the present frame: the scalar builder writing straight into the
+        window (bit for bit ``push(_frame())``, ``tests/test_frame_rows.py``), or the numpy reference with
+        ``_fast_frames = False``."""
+        if not self._fast_frames:
+            return self._builder.push(self._frame())
+        return self._builder.push_state(*self._frame_inputs(reference=False))
+
+    def _frame_inputs(self, reference: bool) -> tuple[Any, ...]:
+        """The arguments of ``ObservationBuilder.frame`` / ``push_state`` now; the ego vector from the numpy
+        reference (``reference``) or its scalar twin."""
         world, cfg, g = self.world, self.config, self.guidance
         fleet = world.fleet
         p = world.params[0]
         pos = fleet.position
         heading = fleet.heading
         own = pos[0]
-        land = (world.chart.sector_ranges(own, float(heading[0]), cfg.n_sectors, cfg.land_range)
-                if world.chart.islands else np.full(cfg.n_sectors, cfg.land_range))
-        current = world.current.velocity(own[None])[0] if not world.current.is_zero else np.zeros(2)
-        ego = self._builder.ego_vector(
+        if world.chart.islands:
+            land: Any = world.chart.sector_ranges(own, float(heading[0]), cfg.n_sectors, cfg.land_range)
+        else:
+            land = np.full(cfg.n_sectors, cfg.land_range) if reference else self._open_sea
+        if world.current.is_zero:
+            current: Any = np.zeros(2) if reference else (0.0, 0.0)
+        else:
+            current = world.current.velocity(own[None])[0]
+        ego_kwargs = dict(
             own_position=own, own_heading=float(heading[0]), sog=float(fleet.sog[0]),
             yaw_rate_frac=float(fleet.yaw_rate[0]) / p.r_max, rudder_frac=float(fleet.rudder[0]) / p.delta_max,
             speed_cmd_frac=self._speed_cmd_frac, cte=g.cross_track_error, heading_error=g.heading_error,
@@ -494,9 +516,11 @@ class ColregsNavEnv(gym.Env):
             time_left_frac=max(0.0, 1.0 - world.time / self.time_limit),
             manoeuvre=self._manoeuvre_features() if cfg.observe_manoeuvre else None,
         )
+        b = self._builder
+        ego = b.ego_vector(**ego_kwargs) if reference else b.ego_values(**ego_kwargs)
         if self._fused:
-            return self._fused_frame(ego)
-        return self._builder.frame(pos, heading, world.velocity, fleet.sog, world.lengths, world.roles, ego)
+            return self._fused_inputs(ego)
+        return pos, heading, world.velocity, fleet.sog, world.lengths, world.roles, ego
 
     def _manoeuvre_features(self) -> tuple[float, float] | None:
         m = self.navigation.manoeuvre
@@ -505,8 +529,8 @@ class ColregsNavEnv(gym.Env):
         fleet = self._require_world().fleet
         return float(wrap_to_pi(m.course - float(fleet.cog[0]))), float(m.speed_factor)
 
-    def _fused_frame(self, ego: np.ndarray) -> dict[str, np.ndarray]:
-        """The frame with the vessel nodes from the confirmed tracks (own ship from its own navigation)."""
+    def _fused_inputs(self, ego: Any) -> tuple[Any, ...]:
+        """The frame's inputs with the vessel nodes from the confirmed tracks (own ship from its own navigation)."""
         world, fleet = self.world, self.world.fleet
         tr = self.navigation.tracks
         k = 0 if tr is None else len(tr)
@@ -530,7 +554,7 @@ class ColregsNavEnv(gym.Env):
             roles[real] = np.asarray(world.roles)[tr.truth[real]]
             conf = tr.confidence
         sog = np.hypot(vel[:, 0], vel[:, 1])
-        return self._builder.frame(pos, heading, vel, sog, length, roles, ego, confidence=conf)
+        return pos, heading, vel, sog, length, roles, ego, conf
 
     def sensing_health(self) -> float:
         """Health of what the agent sees, in [0, 1]: 1 with the ground-truth observation; with the fused one the

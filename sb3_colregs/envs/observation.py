@@ -16,21 +16,26 @@ Layout (``docs/design.md``): a ``Dict`` of dense padded arrays, window of k fram
   confidence of each node's track (row 0, the own ship, 1; padding 0). A separate key, so that the node feature
   count, and with it every model trained on the ground-truth layout, stays the same.
 
-At reset the window is filled with copies of the first frame; each step it slides by one. Every returned
-array is freshly allocated (never a view of internal state).
+At reset the window is filled with copies of the first frame; each step it slides by one (in place). Every
+returned array is freshly allocated (never a view of internal state).
+
+:meth:`ObservationBuilder.frame` and :meth:`~ObservationBuilder.ego_vector` are the numpy reference;
+:meth:`ObservationBuilder.push_state` slides the window by a frame built from the same inputs with the scalar,
+bit-identical twins of :mod:`sb3_colregs.envs.frame_rows`, written straight into the window (the env's step).
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import Any
+
 import numpy as np
 from gymnasium import spaces
 
+from sb3_colregs.envs.frame_rows import CTE_CLIP, CTE_SCALE, GOAL_SCALE, ego_values, node_rows
 from sb3_colregs.envs.graph_features import IDX, LEN_SCALE, N_NODE_FEATURES, POS_SCALE, VEL_SCALE
 
 N_RULES = 6
-GOAL_SCALE = 10_000.0  # m
-CTE_SCALE = 200.0  # m
-CTE_CLIP = 5.0  # in CTE_SCALE units
 
 
 MANOEUVRE_FEATURES = ("manoeuvre_active", "cos_manoeuvre_error", "sin_manoeuvre_error", "manoeuvre_speed_factor")
@@ -267,7 +272,71 @@ class ObservationBuilder:
             raise RuntimeError("ObservationBuilder.push called before reset")
         out = {}
         for key, val in frame.items():
-            win = np.concatenate((self._window[key][1:], val[None]), axis=0)
-            self._window[key] = win
+            win = self._window[key]
+            if val.shape != win.shape[1:]:
+                raise ValueError(f"frame[{key!r}]: expected shape {win.shape[1:]}, got {val.shape}")
+            win[:-1] = win[1:]  # numpy copies overlapping slices as if through a buffer
+            win[-1] = val
             out[key] = win.copy()
         return out
+
+    def ego_values(self, **kwargs: Any) -> list[float]:
+        """:meth:`ego_vector` as a list of floats, bit for bit, without the numpy calls on tiny arrays
+        (:func:`~sb3_colregs.envs.frame_rows.ego_values`); takes :meth:`ego_vector`'s keyword arguments
+        (``land_ranges`` and ``current`` may be any sequences of floats)."""
+        return ego_values(land_range=self.land_range, with_manoeuvre=self.manoeuvre, **kwargs)
+
+    def push_state(
+        self,
+        position: np.ndarray,
+        heading: np.ndarray,
+        velocity: np.ndarray,
+        sog: np.ndarray,
+        length: np.ndarray,
+        roles: np.ndarray,
+        ego: Sequence[float],
+        confidence: np.ndarray | None = None,
+    ) -> dict[str, np.ndarray]:
+        """``push(frame(position, …))``, bit for bit, writing the frame straight into the window.
+
+        :param position: (N, 2) ground positions (north, east), m (row 0 = own ship).
+        :param heading: (N,) headings, rad.
+        :param velocity: (N, 2) ground velocities, m/s.
+        :param sog: (N,) speeds over ground, m/s.
+        :param length: (N,) lengths, m.
+        :param roles: (N−1,) latched ``Encounter`` codes towards each target.
+        :param ego: the ego vector (:meth:`ego_values` or :meth:`ego_vector`), ``ego_dim`` values.
+        :param confidence: (N−1,) confidence of each target (with ``confidence=True`` only).
+        :return: a fresh observation, as :meth:`push`.
+        """
+        if not self._window:
+            raise RuntimeError("ObservationBuilder.push_state called before reset")
+        if self.confidence and confidence is None:
+            raise ValueError("confidence: the builder was made with confidence=True; pass one per target")
+        if len(ego) != self.ego_dim:
+            raise ValueError(f"ego: expected {self.ego_dim} values ({self.ego_names}), got {len(ego)}")
+        seen, rows = node_rows(position, heading, velocity, sog, length, self.sensor_range, self.max_vessels - 1)
+        m = len(rows)
+        codes = roles.tolist()
+        hot = [(k, codes[i - 1]) for k, i in enumerate(seen, start=1) if codes[i - 1] > 0]
+        if hot and max(code for _, code in hot) >= N_RULES:
+            raise ValueError(f"roles: Encounter codes are < {N_RULES}, got {roles!r}")
+        win = self._window
+        for arr in win.values():
+            arr[:-1] = arr[1:]  # numpy copies overlapping slices as if through a buffer
+        nodes, mask, rules = win["nodes"][-1], win["mask"][-1], win["rules"][-1]
+        nodes[:m] = rows
+        nodes[m:] = 0.0
+        mask[:m] = 1.0
+        mask[m:] = 0.0
+        rules.fill(0.0)
+        for k, code in hot:
+            rules[k, code] = 1.0
+        win["ego"][-1] = ego
+        if self.confidence:
+            conf = win["confidence"][-1]
+            values = confidence.tolist()  # type: ignore[union-attr]
+            conf[0] = 1.0
+            conf[1:m] = [values[i - 1] for i in seen]
+            conf[m:] = 0.0
+        return {key: arr.copy() for key, arr in win.items()}
