@@ -354,9 +354,13 @@ class ColregsNavEnv(gym.Env):
 
     def action_to_commands(self, action: np.ndarray) -> tuple[float, float]:
         """Map an action in [−1, 1]² to (rudder command in rad, speed command in m/s)."""
-        p = self.own_params
         a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
-        return float(a[0]) * p.delta_max, p.U_min + 0.5 * (float(a[1]) + 1.0) * (p.U_max - p.U_min)
+        return self._commands(float(a[0]), float(a[1]))
+
+    def _commands(self, rudder: float, speed: float) -> tuple[float, float]:
+        """:meth:`action_to_commands` of an action already clipped to [−1, 1]², as two floats."""
+        p = self.own_params
+        return rudder * p.delta_max, p.U_min + 0.5 * (speed + 1.0) * (p.U_max - p.U_min)
 
     def commands_to_action(self, rudder: float, speed: float) -> np.ndarray:
         """Inverse of :meth:`action_to_commands` (clipped to the action box)."""
@@ -411,12 +415,12 @@ class ColregsNavEnv(gym.Env):
             # Gymnasium leaves stepping past the end undefined; here it would pay the goal bonus again and flip
             # ``terminated`` back to False, so it is an error, like stepping before reset.
             raise RuntimeError("ColregsNavEnv: the episode has ended (terminated or truncated); call reset()")
-        a = _checked_action(action)
+        rudder, speed = _checked_action_values(action)
         prev_goal, prev_speed = world.goal_distance, float(world.fleet.speed[0])
         prev_energy = float(world.energy.energy_j[0])
-        world.step(*self.action_to_commands(a), self.config.dt)
+        world.step(*self._commands(rudder, speed), self.config.dt)
         self._step_energy = float(world.energy.energy_j[0]) - prev_energy
-        self._speed_cmd_frac = float(a[1])
+        self._speed_cmd_frac = speed
         self.guidance = self.navigation.update(world)
         self._reference.update(world.roles, float(world.fleet.cog[0]), float(world.fleet.speed[0]))
         success = world.goal_distance <= self.config.goal_radius
@@ -451,12 +455,16 @@ class ColregsNavEnv(gym.Env):
         world, cfg = self.world, self.config
         rc, fleet, p = cfg.reward, world.fleet, world.params[0]
         collided = world.collision or world.grounded
+        dcpa, roles = world.dcpa, world.roles
         at_risk = (world.tcpa > 0) & (world.ranges < cfg.world.colregs.r_colregs)
         # Leaving the area is a failed mission, penalised like a collision: without it, driving off the chart
         # would end a stream of negative rewards for free (an exploit SAC finds early in training).
-        safety = safety_term(rc, collided or world.out_of_area, world.dcpa, at_risk)
-        course_change, speed_change = self._reference.changes(float(fleet.cog[0]), float(fleet.speed[0]))
-        compliance = compliance_term(rc, world.roles, course_change, speed_change, world.dcpa, world.ranges)
+        safety = safety_term(rc, collided or world.out_of_area, dcpa, at_risk)
+        if roles.any():
+            course_change, speed_change = self._reference.changes(float(fleet.cog[0]), float(fleet.speed[0]))
+            compliance = compliance_term(rc, roles, course_change, speed_change, dcpa, world.ranges)
+        else:
+            compliance = 0.0  # compliance_term's value without a latched role (most steps)
         if rc.compliance == "rules":
             potential, compliance = compliance, shaping(compliance, self._potential, rc.shaping_gamma, terminal)
             self._potential = potential
@@ -598,6 +606,19 @@ class ColregsNavEnv(gym.Env):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+def _checked_action_values(action: np.ndarray) -> tuple[float, float]:
+    """:func:`_checked_action` as two floats; a float32/float64 array of shape (2,) (what SB3 and the tests pass)
+    takes a path without numpy calls (~1 µs instead of ~9 µs), anything else the full check."""
+    if type(action) is np.ndarray and action.shape == (2,) and action.dtype.char in "fd":
+        a0, a1 = action.tolist()  # exact: float32 and float64 values are doubles
+        if math.isfinite(a0) and math.isfinite(a1):
+            # np.clip's values (-0.0 included) without the ufunc call.
+            a0 = -1.0 if a0 < -1.0 else (1.0 if a0 > 1.0 else a0)
+            return a0, (-1.0 if a1 < -1.0 else (1.0 if a1 > 1.0 else a1))
+    a = _checked_action(action)
+    return float(a[0]), float(a[1])
 
 
 def _checked_action(action: np.ndarray) -> np.ndarray:

@@ -137,6 +137,8 @@ def safety_term(cfg: RewardConfig, collided: bool, dcpa: np.ndarray, at_risk: np
     """
     if collided:
         return -cfg.c_collision
+    if not at_risk.any():  # the usual case (no closing target inside the COLREGs range): skip the mask
+        return 0.0
     inside = at_risk & (dcpa <= cfg.d_safe)
     if not inside.any():
         return 0.0
@@ -156,7 +158,7 @@ class RoleReference:
     def __init__(self, n_targets: int) -> None:
         self.course = np.zeros(n_targets)
         self.speed = np.ones(n_targets)
-        self._roles = np.zeros(n_targets, dtype=np.int8)
+        self._roles = [int(Encounter.NONE)] * n_targets
 
     def update(self, roles: np.ndarray, course: float, speed: float) -> None:
         """Latch the references of the targets whose role is new this step.
@@ -165,11 +167,14 @@ class RoleReference:
         :param course: own course over ground, rad.
         :param speed: own speed over ground, m/s.
         """
-        new = (roles != self._roles) & (roles != Encounter.NONE)
-        if new.any():
-            self.course[new] = course
-            self.speed[new] = max(speed, 0.1)
-        self._roles = roles.copy()
+        # A list compare per step instead of four numpy calls: the roles change a few times an episode.
+        now = roles.tolist()
+        if now != self._roles:
+            new = [i for i, (code, was) in enumerate(zip(now, self._roles)) if code != was and code != Encounter.NONE]
+            if new:
+                self.course[new] = course
+                self.speed[new] = max(speed, 0.1)
+            self._roles = now
 
     def changes(self, course: float, speed: float) -> tuple[np.ndarray, np.ndarray]:
         """(M,) course change (rad, + to starboard) and relative speed change since each reference."""

@@ -9,7 +9,9 @@ Pipeline of :func:`smooth_path`:
    curvature bound, the whole pipeline is retried with the clearance ×4 (up to half the turning
    radius) and the best attempt is returned.
 2. **Cubic smoothing spline** (``scipy.interpolate.make_smoothing_spline``, i.e. a penalised cubic
-   B-spline, Woltring's GCVSPL formulation) through the shortcut polyline densified at ``h``, with the
+   B-spline, Woltring's GCVSPL formulation; computed by
+   :class:`~sb3_colregs.planning.spline_fit.SmoothingSplineFitter`, bit for bit the same, with the
+   λ-independent setup done once for the whole λ search) through the shortcut polyline densified at ``h``, with the
    chord length as parameter and both end points pinned by large weights. The penalty ``λ`` is the
    smallest one (log-bisection) for which the spline's curvature stays below ``1 / min_turn_radius``:
    a turning circle is what a ship can actually follow (Mariner: ≈ 556 m at 35° rudder,
@@ -30,16 +32,20 @@ If the spline cannot be made land-free the shortcut polyline itself is returned 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
-from scipy.interpolate import BSpline, make_smoothing_spline
+from scipy.interpolate import BSpline
 
+from sb3_colregs.planning import dstar_lite
 from sb3_colregs.planning.obstacle_costs import GridGeometry
+from sb3_colregs.planning.spline_fit import SmoothingSplineFitter
 
 # The spline targets a little below the bound so that the discrete waypoints also satisfy it.
 _CURVATURE_MARGIN = 0.95
 _PIN_WEIGHT = 1e6
+# The compiled segment_costs once imported, or the ImportError of the one attempt per process.
+_kernel: Any = None
 
 
 class LandChart(Protocol):
@@ -133,6 +139,37 @@ def segment_costs(
     return np.bincount(idx, weights=cost_grid[rows, cols] * (length / n)[idx], minlength=n.size)
 
 
+def _segment_costs_compiled() -> Any:
+    """The numba kernel of :func:`segment_costs`, or None: numba missing, or the pure-Python planner backend chosen
+    (``dstar_lite.set_default_backend("python")``, which then means no compiled code at all)."""
+    global _kernel
+    if dstar_lite.default_backend() == "python":
+        return None
+    if _kernel is None:
+        try:
+            from sb3_colregs.planning import _smoothing_numba
+
+            _kernel = _smoothing_numba.segment_costs
+        except ImportError as err:  # the planner itself warns once about the missing numba
+            _kernel = err
+    return None if isinstance(_kernel, ImportError) else _kernel
+
+
+def _segment_costs_fast(
+    p0: np.ndarray, p1: np.ndarray, cost_grid: np.ndarray, geometry: GridGeometry, step: float
+) -> np.ndarray:
+    """:func:`segment_costs`, compiled when numba is there (bit for bit the same: ``_smoothing_numba``)."""
+    kernel = _segment_costs_compiled()
+    if kernel is None:
+        return segment_costs(p0, p1, cost_grid, geometry, step)
+    d = p1 - p0
+    length = np.hypot(d[:, 0], d[:, 1])
+    n = np.maximum(np.ceil(length / step).astype(np.intp), 1)
+    return kernel(np.ascontiguousarray(p0, dtype=np.float64), np.ascontiguousarray(d, dtype=np.float64), length,
+                  n.astype(np.int64), np.ascontiguousarray(cost_grid, dtype=np.float64), float(geometry.n_min),
+                  float(geometry.e_min), float(geometry.resolution))
+
+
 def shortcut_path(
     points: np.ndarray, chart: LandChart, clearance: float = 0.0, cost_grid: np.ndarray | None = None
 ) -> np.ndarray:
@@ -155,7 +192,7 @@ def shortcut_path(
     if cost_grid is not None:
         geometry = GridGeometry.of(chart)
         step = 0.5 * geometry.resolution
-        raw = segment_costs(points[:-1], points[1:], cost_grid, geometry, step)
+        raw = _segment_costs_fast(points[:-1], points[1:], cost_grid, geometry, step)
         prefix = np.concatenate([[0.0], np.cumsum(raw)])
     while i < m - 1:
         later = points[i + 1 :]
@@ -163,7 +200,7 @@ def shortcut_path(
         clear = np.asarray(chart.segments_clear(anchor, later, clearance))
         if cost_grid is not None:
             cand = np.flatnonzero(clear)
-            line = segment_costs(anchor[cand], later[cand], cost_grid, geometry, step)
+            line = _segment_costs_fast(anchor[cand], later[cand], cost_grid, geometry, step)
             budget = prefix[i + 1 + cand] - prefix[i]
             clear[cand] = line <= budget * (1.0 + 1e-9) + 1e-9
         visible = np.flatnonzero(clear)
@@ -308,9 +345,12 @@ def _fit_waypoints(
     weights = np.ones(u.size)
     weights[0] = weights[-1] = _PIN_WEIGHT
     u_fine = np.linspace(0.0, u[-1], int(np.ceil(u[-1] / (0.25 * h))) + 1)
+    # make_smoothing_spline(u, data, w=weights, lam=λ) bit for bit, its λ-free setup done once (spline_fit.py).
+    fitter = SmoothingSplineFitter(u, data)
+    fitter.set_weights(weights)
 
     def fit(lam: float) -> BSpline:
-        return make_smoothing_spline(u, data, w=weights, lam=lam)
+        return fitter.fit(lam)
 
     def curvature_ok(spl: BSpline) -> bool:
         return float(np.max(np.abs(spline_curvature(spl, u_fine)))) <= _CURVATURE_MARGIN * kappa_max
@@ -351,6 +391,7 @@ def _fit_waypoints(
         hit_u = u_check[:-1][bad]
         near = np.min(np.abs(u[:, None] - hit_u[None]), axis=1) <= window
         weights[near & (weights < _PIN_WEIGHT)] *= 10.0
+        fitter.set_weights(weights)
         spl = fit(lam)
         refits += 1
 
