@@ -105,6 +105,20 @@ def cv_transition(dt: float) -> np.ndarray:
     return f
 
 
+# CV transitions by dt: a tracker predicts with one or two dt values all episode (read-only, never handed out).
+_CV_TRANSITIONS: dict[float, np.ndarray] = {}
+
+
+def _cv_transition_cached(dt: float) -> np.ndarray:
+    f = _CV_TRANSITIONS.get(dt)
+    if f is None:
+        if len(_CV_TRANSITIONS) > 64:
+            _CV_TRANSITIONS.clear()
+        f = _CV_TRANSITIONS[dt] = cv_transition(dt)
+        f.setflags(write=False)
+    return f
+
+
 def ct_transition(x: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Propagate CT states and return the Jacobian of the transition.
 
@@ -156,7 +170,7 @@ def batch_predict(
     :return: predicted ``(x, P)`` (new arrays).
     """
     if model == "cv":
-        f = cv_transition(dt)
+        f = _cv_transition_cached(dt)
         x_next = x @ f.T
     else:
         x_next, f = ct_transition(x, dt)
@@ -178,19 +192,27 @@ def batch_update(
     :param r: (M, 2, 2) measurement covariances.
     :return: ``(x, P, nis)`` where nis (M,) is the normalised innovation squared ``yᵀ S⁻¹ y``.
     """
-    n = x.shape[1]
+    m, n = x.shape
     y = z - x[:, :2]
     s = p[:, :2, :2] + r
     det = s[:, 0, 0] * s[:, 1, 1] - s[:, 0, 1] * s[:, 1, 0]
-    s_inv = np.stack([s[:, 1, 1], -s[:, 0, 1], -s[:, 1, 0], s[:, 0, 0]], axis=1).reshape(-1, 2, 2)
+    # S⁻¹ and I − KH are filled in place: the same values in the same C-contiguous layout as stacking or
+    # concatenating them (so the same matmul kernels run), for half the numpy calls.
+    s_inv = np.empty((m, 2, 2))
+    s_inv[:, 0, 0] = s[:, 1, 1]
+    np.negative(s[:, 0, 1], out=s_inv[:, 0, 1])
+    np.negative(s[:, 1, 0], out=s_inv[:, 1, 0])
+    s_inv[:, 1, 1] = s[:, 0, 0]
     s_inv /= det[:, None, None]
     k = p[:, :, :2] @ s_inv  # (M, n, 2)
     x_new = x + (k @ y[:, :, None])[:, :, 0]
-    i_kh = np.concatenate([_EYE[n][:, :2] - k, np.broadcast_to(_EYE[n][:, 2:], (x.shape[0], n, n - 2))], axis=2)
+    i_kh = np.empty((m, n, n))
+    np.subtract(_EYE[n][:, :2], k, out=i_kh[:, :, :2])
+    i_kh[:, :, 2:] = _EYE[n][:, 2:]
     p_new = i_kh @ p @ i_kh.transpose(0, 2, 1) + k @ r @ k.transpose(0, 2, 1)
     p_new = 0.5 * (p_new + p_new.transpose(0, 2, 1))
     sy = (s_inv @ y[:, :, None])[:, :, 0]
-    nis = np.sum(y * sy, axis=1)
+    nis = (y * sy).sum(axis=1)
     return x_new, p_new, nis
 
 
@@ -406,6 +428,8 @@ class MultiTargetTracker:
         self._coast = np.zeros(0)
         self._q_cache: dict[float, np.ndarray] = {}
         self._r_default = np.eye(2) * self.meas_std**2
+        # Read-only (m, 2, 2) views of the default R by fix count (the batch update only reads them).
+        self._r_broadcast: dict[int, np.ndarray] = {}
 
     def __len__(self) -> int:
         return len(self._ids)
@@ -450,7 +474,7 @@ class MultiTargetTracker:
         self._x, self._p = batch_predict(self.model, self._x, self._p, dt, q)
         self._coast += dt
         keep = self._coast <= self.max_coast_s
-        if not np.all(keep):
+        if not keep.all():
             self._ids = [i for i, k in zip(self._ids, keep) if k]
             self._x, self._p, self._coast = self._x[keep], self._p[keep], self._coast[keep]
 
@@ -472,17 +496,21 @@ class MultiTargetTracker:
         ids = [int(i) for i in ids]
         z = np.asarray(z, dtype=np.float64).reshape(-1, 2)
         m = len(ids)
-        if z.shape[0] != m or len(set(ids)) != m or not np.all(np.isfinite(z)):
+        # ``array.all()`` rather than ``np.all(array)``: the same test without numpy's Python dispatch layer (this
+        # runs once per radar sweep for hundreds of sweeps at a risk replan).
+        if z.shape[0] != m or len(set(ids)) != m or not np.isfinite(z).all():
             raise ValueError(f"ids must be distinct and z must be finite ({m}, 2), got z {z.shape}")
         if r is None:
-            r = np.broadcast_to(self._r_default, (m, 2, 2))
+            r = self._r_broadcast.get(m)
+            if r is None:
+                r = self._r_broadcast[m] = np.broadcast_to(self._r_default, (m, 2, 2))
         else:
             r = np.asarray(r, dtype=np.float64)
-            if r.shape != (m, 2, 2) or not np.all(np.isfinite(r)):
+            if r.shape != (m, 2, 2) or not np.isfinite(r).all():
                 raise ValueError(f"r must be finite ({m}, 2, 2), got {r.shape}")
         if velocity is not None:
             velocity = np.asarray(velocity, dtype=np.float64)
-            if velocity.shape != (m, 2) or not np.all(np.isfinite(velocity)):
+            if velocity.shape != (m, 2) or not np.isfinite(velocity).all():
                 raise ValueError(f"velocity must be finite ({m}, 2), got {velocity.shape}")
         if ids == self._ids:  # the usual case: a fix for every track, in track order
             self._x, self._p, nis = batch_update(self._x, self._p, z, r)
