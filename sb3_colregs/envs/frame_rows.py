@@ -52,6 +52,7 @@ def node_rows(
     length: np.ndarray,
     sensor_range: float,
     max_targets: int,
+    ranges: np.ndarray | None = None,
 ) -> tuple[list[int], list[tuple[float, ...]]]:
     """The node rows of one frame (own ship first), as the numpy builder computes them.
 
@@ -62,21 +63,27 @@ def node_rows(
     :param length: (N,) lengths, m.
     :param sensor_range: targets farther than this are not shown, m.
     :param max_targets: N_max − 1.
+    :param ranges: (N − 1,) ``np.hypot`` of the targets' position differences from row 0, if the caller has them
+        (``World.ranges``: the same doubles); computed here otherwise.
     :return: the fleet rows shown after the own ship (nearest first) and one tuple of
         :data:`~sb3_colregs.envs.graph_features.NODE_FEATURES` per shown vessel, own ship first.
     """
-    dp = position - position[0]
-    seen = visible_rows(np.hypot(dp[:, 0], dp[:, 1])[1:].tolist(), sensor_range, max_targets)
+    if ranges is None:
+        dp = position - position[0]
+        ranges = np.hypot(dp[:, 0], dp[:, 1])[1:]
+    seen = visible_rows(ranges.tolist(), sensor_range, max_targets)
     rows = [0, *seen]
     h = heading.tolist()
     h0 = h[0]
     c, s = float(np.cos(heading[0])), float(np.sin(heading[0]))
     rel = np.array([h[i] - h0 for i in rows])
     cos_rel, sin_rel = np.cos(rel).tolist(), np.sin(rel).tolist()
-    d, v, sp, ln = dp.tolist(), velocity.tolist(), sog.tolist(), length.tolist()
+    p, v, sp, ln = position.tolist(), velocity.tolist(), sog.tolist(), length.tolist()
+    n0, e0 = p[0]
     out = []
     for k, i in enumerate(rows):
-        (d0, d1), (v0, v1) = d[i], v[i]
+        (pn, pe), (v0, v1) = p[i], v[i]
+        d0, d1 = pn - n0, pe - e0
         out.append((
             (d0 * c + d1 * s) / POS_SCALE, (d1 * c - d0 * s) / POS_SCALE,
             (v0 * c + v1 * s) / VEL_SCALE, (v1 * c - v0 * s) / VEL_SCALE,

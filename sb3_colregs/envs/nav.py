@@ -497,7 +497,10 @@ class ColregsNavEnv(gym.Env):
         ``_fast_frames = False``."""
         if not self._fast_frames:
             return self._builder.push(self._frame())
-        return self._builder.push_state(*self._frame_inputs(reference=False))
+        inputs = self._frame_inputs(reference=False)
+        if self._fused:
+            return self._builder.push_state(*inputs)
+        return self._builder.push_state(*inputs, ranges=self.world.ranges)
 
     def _frame_inputs(self, reference: bool) -> tuple[Any, ...]:
         """The arguments of ``ObservationBuilder.frame`` / ``push_state`` now; the ego vector from the numpy

@@ -296,6 +296,7 @@ class ObservationBuilder:
         roles: np.ndarray,
         ego: Sequence[float],
         confidence: np.ndarray | None = None,
+        ranges: np.ndarray | None = None,
     ) -> dict[str, np.ndarray]:
         """``push(frame(position, …))``, bit for bit, writing the frame straight into the window.
 
@@ -307,6 +308,8 @@ class ObservationBuilder:
         :param roles: (N−1,) latched ``Encounter`` codes towards each target.
         :param ego: the ego vector (:meth:`ego_values` or :meth:`ego_vector`), ``ego_dim`` values.
         :param confidence: (N−1,) confidence of each target (with ``confidence=True`` only).
+        :param ranges: (N−1,) ``np.hypot`` of the targets' position differences from row 0 when the caller has
+            them (``World.ranges``), to skip computing them again.
         :return: a fresh observation, as :meth:`push`.
         """
         if not self._window:
@@ -315,7 +318,8 @@ class ObservationBuilder:
             raise ValueError("confidence: the builder was made with confidence=True; pass one per target")
         if len(ego) != self.ego_dim:
             raise ValueError(f"ego: expected {self.ego_dim} values ({self.ego_names}), got {len(ego)}")
-        seen, rows = node_rows(position, heading, velocity, sog, length, self.sensor_range, self.max_vessels - 1)
+        seen, rows = node_rows(position, heading, velocity, sog, length, self.sensor_range, self.max_vessels - 1,
+                               ranges)
         m = len(rows)
         codes = roles.tolist()
         hot = [(k, codes[i - 1]) for k, i in enumerate(seen, start=1) if codes[i - 1] > 0]

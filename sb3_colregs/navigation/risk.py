@@ -41,12 +41,26 @@ class RiskMonitor:
 
         :return: the (m,) mask of dangerous vessels when a replan is due, else None.
         """
-        closing = tcpa > 0
-        self.replanned &= closing  # a vessel that is past may trigger again on a new approach
-        danger = closing & (ranges < self.r_colregs) & (dcpa < self.d_safe)
-        danger &= ~self.replanned
-        self.risk_time = self.risk_time + self.dt if danger.any() else 0.0
-        return danger if self.risk_time >= self.replan_time else None
+        # Scalar loop over the few vessels (a third of the six numpy calls' time); the mask is built only when due.
+        replanned = self.replanned.tolist()
+        if not (len(replanned) == ranges.size == dcpa.size == tcpa.size):
+            raise ValueError(f"ranges, dcpa and tcpa must have one entry per vessel ({len(replanned)}), got "
+                             f"{ranges.size}, {dcpa.size} and {tcpa.size}")
+        any_danger = False
+        kept = []
+        r_colregs, d_safe = self.r_colregs, self.d_safe
+        for was, t, r, d in zip(replanned, tcpa.tolist(), ranges.tolist(), dcpa.tolist()):
+            closing = t > 0
+            was = was and closing  # a vessel that is past may trigger again on a new approach
+            kept.append(was)
+            if closing and r < r_colregs and d < d_safe and not was:
+                any_danger = True
+        if kept != replanned:
+            self.replanned[:] = kept
+        self.risk_time = self.risk_time + self.dt if any_danger else 0.0
+        if self.risk_time < self.replan_time:
+            return None
+        return (tcpa > 0) & (ranges < r_colregs) & (dcpa < d_safe) & ~self.replanned
 
     def mark_replanned(self, ids: list[int]) -> None:
         """Record a replan around ``ids``: they do not trigger again until past."""

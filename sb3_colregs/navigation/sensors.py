@@ -49,6 +49,10 @@ class Radar:
         """Start a new episode: the next call to :meth:`sweep` takes a fix."""
         self._next_fix = 0.0
 
+    def due(self, time: float) -> bool:
+        """Whether :meth:`sweep` at ``time`` would take a fix (given at least one other vessel)."""
+        return time + 1e-9 >= self._next_fix
+
     def sweep(
         self, time: float, ranges: np.ndarray, position: np.ndarray, velocity: np.ndarray, rng: np.random.Generator
     ) -> RadarFix | None:

@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -52,6 +52,14 @@ from sb3_colregs.planning.coordinator import Coordinator, CoordinatorConfig, Gui
 from sb3_colregs.units import check_positive
 
 __all__ = ["COORDINATIONS", "NavigationConfig", "NavigationStack"]
+
+
+class _OwnRisk(NamedTuple):
+    """What the risk monitor reads of ``World.relative(0)``: the own ship's ranges, DCPA and TCPA (read only)."""
+
+    ranges: np.ndarray
+    dcpa: np.ndarray
+    tcpa: np.ndarray
 
 #: Values of ``NavigationConfig.coordination`` (module docstring).
 COORDINATIONS: tuple[str, ...] = ("role_agnostic", "role_aware")
@@ -223,6 +231,10 @@ class NavigationStack:
         return world.relative(self.ship)
 
     def _sense(self, world: Any) -> Any:
+        if self.ship == 0 and self.sensing is None and self.duties is None and not self.radar.due(world.time):
+            # Only the risk monitor reads the other vessels this step, and only their ranges and CPA: the own
+            # ship's, which World.relative(0) would copy bit for bit, without building the full view.
+            return _OwnRisk(world.ranges, world.dcpa, world.tcpa)
         rel = self._relative(world)
         fix = self.radar.sweep(world.time, rel.ranges, rel.position, rel.velocity, self._rng)
         if fix is not None:
@@ -296,6 +308,8 @@ class NavigationStack:
         return math.atan2(float(d[1]), float(d[0])) if math.hypot(float(d[0]), float(d[1])) > 1e-6 else fallback
 
     def _guide(self, world: Any) -> Guidance:
-        fleet = world.fleet
-        self.guidance = self._require().update(fleet.position[self.ship], float(fleet.heading[self.ship]), world.time)
+        fleet, i = world.fleet, self.ship
+        # The ship's (north, east) as two floats: fleet.position would copy every vessel's.
+        position = (float(fleet.north[i]), float(fleet.east[i]))
+        self.guidance = self._require().update(position, float(fleet.heading[i]), world.time)
         return self.guidance

@@ -346,7 +346,7 @@ class Coordinator:
     def update(self, position: np.ndarray, heading: float, t: float) -> Guidance:
         """Guidance for this step; runs the feedback loop (may replan).
 
-        :param position: (2,) own-ship position (north, east) in m.
+        :param position: (2,) own-ship position (north, east) in m (an array or a pair of floats).
         :param heading: own-ship heading ψ (rad).
         :param t: simulation time (s), non-decreasing.
         :return: the :class:`Guidance`.
