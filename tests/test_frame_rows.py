@@ -1,11 +1,14 @@
-"""The scalar frame builder (``frame_rows``, ``ObservationBuilder.push_state``) against the numpy reference.
+"""The fast frame builders (``ObservationBuilder.push_state``: the numba kernel of ``_frame_numba``, or with the
+Python backend the scalar twin of ``frame_rows``) against the numpy reference.
 
 The oracle is ``ObservationBuilder.frame`` / ``ego_vector`` / ``push``, the builder the golden observations were
-recorded with: every comparison is of the raw bytes (so that -0.0 against 0.0 or a last-bit difference fails).
+recorded with: every comparison is of the raw bytes (so that -0.0 against 0.0 or a last-bit difference of the
+float32 observation fails; the float64 ego values are compared before the cast).
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
 
 import gymnasium as gym
@@ -17,6 +20,18 @@ from hypothesis import strategies as st
 import sb3_colregs  # noqa: F401  (registers the envs)
 from sb3_colregs.envs.frame_rows import visible_rows
 from sb3_colregs.envs.observation import ObservationBuilder
+from sb3_colregs.planning import dstar_lite
+
+
+@contextlib.contextmanager
+def _backend(name: str):
+    """``"python"``: no compiled code (the scalar frame builder); ``"auto"``: the numba kernel."""
+    previous = dstar_lite.default_backend()
+    dstar_lite.set_default_backend(name)
+    try:
+        yield
+    finally:
+        dstar_lite.set_default_backend(previous)
 
 
 def _same(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> None:
@@ -53,10 +68,17 @@ def _ego_kwargs(rng: np.random.Generator, n_lookahead: int, n_sectors: int) -> d
     )
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=100, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 12), max_vessels=st.integers(2, 9),
-       window=st.integers(1, 4), spread=st.sampled_from([10.0, 3000.0, 9000.0]), confidence=st.booleans())
-def test_push_state_equals_push_of_the_numpy_frame(seed, n, max_vessels, window, spread, confidence):
+       window=st.integers(1, 4), spread=st.sampled_from([10.0, 3000.0, 9000.0]), confidence=st.booleans(),
+       backend=st.sampled_from(["auto", "python"]), pass_ranges=st.booleans())
+def test_push_state_equals_push_of_the_numpy_frame(seed, n, max_vessels, window, spread, confidence, backend,
+                                                   pass_ranges):
+    with _backend(backend):
+        _check_push_state(seed, n, max_vessels, window, spread, confidence, pass_ranges)
+
+
+def _check_push_state(seed, n, max_vessels, window, spread, confidence, pass_ranges):
     rng = np.random.default_rng(seed)
     fast = ObservationBuilder(window, max_vessels, sensor_range=5000.0, confidence=confidence)
     slow = ObservationBuilder(window, max_vessels, sensor_range=5000.0, confidence=confidence)
@@ -68,7 +90,9 @@ def test_push_state_equals_push_of_the_numpy_frame(seed, n, max_vessels, window,
         if step == 0:
             _same(fast.reset(frame), slow.reset(frame))
             continue
-        _same(fast.push_state(*state, ego.tolist(), confidence=conf), slow.push(frame))
+        d = state[0] - state[0][0]
+        ranges = np.hypot(d[:, 0], d[:, 1])[1:] if pass_ranges else None  # as World.ranges holds them
+        _same(fast.push_state(*state, ego.tolist(), confidence=conf, ranges=ranges), slow.push(frame))
 
 
 @settings(max_examples=200, deadline=None)
@@ -98,7 +122,13 @@ def test_visible_rows_by_hand():
     assert visible_rows([], 5000.0, 3) == []
 
 
-def test_push_state_refuses_bad_input_and_leaves_the_window():
+@pytest.mark.parametrize("backend", ["auto", "python"])
+def test_push_state_refuses_bad_input_and_leaves_the_window(backend):
+    with _backend(backend):
+        _check_refusals()
+
+
+def _check_refusals():
     b = ObservationBuilder(window=3, max_vessels=4)
     rng = np.random.default_rng(0)
     state = _state(rng, 3, 1000.0)
@@ -109,7 +139,7 @@ def test_push_state_refuses_bad_input_and_leaves_the_window():
     before = {k: v.copy() for k, v in b._window.items()}
     with pytest.raises(ValueError, match="ego: expected"):
         b.push_state(*state, ego[:-1].tolist())
-    bad_roles = (*state[:5], np.array([6, 0]))
+    bad_roles = (*state[:5], np.array([6, 0]))  # the first target is shown (both are, 2 of at most 3)
     with pytest.raises(ValueError, match="roles: Encounter codes"):
         b.push_state(*bad_roles, ego.tolist())
     _same(b._window, before)
@@ -121,14 +151,19 @@ def test_push_state_refuses_bad_input_and_leaves_the_window():
         b.push({"ego": np.zeros(b.ego_dim + 1)})
 
 
-@pytest.mark.parametrize("env_id, kwargs", [
-    ("ColregsCrossing-v0", {}),
-    ("ColregsStatic-v0", {}),  # islands: the land sectors
-    ("ColregsCrossing-v0", {"observation": "fused", "sea_state": 2}),  # tracks, confidence
-    ("ColregsCrossing-v0", {"coordination": "role_aware", "observe_manoeuvre": True}),
-    ("ColregsNav-v0", {"scenario": "random", "scenario_kwargs": {"n_targets": 9}, "max_vessels": 5}),  # cut to 4
+_CROSSING_FUSED = {"observation": "fused", "sea_state": 2}
+
+
+@pytest.mark.parametrize("env_id, kwargs, backend", [
+    ("ColregsCrossing-v0", {}, "auto"),
+    ("ColregsStatic-v0", {}, "auto"),  # islands: the land sectors
+    ("ColregsCrossing-v0", _CROSSING_FUSED, "auto"),  # tracks, confidence
+    ("ColregsCrossing-v0", {"coordination": "role_aware", "observe_manoeuvre": True}, "auto"),
+    ("ColregsNav-v0", {"scenario": "random", "scenario_kwargs": {"n_targets": 9}, "max_vessels": 5}, "auto"),  # cut
+    ("ColregsCrossing-v0", {}, "python"),  # the scalar builder (no numba)
+    ("ColregsCrossing-v0", _CROSSING_FUSED, "python"),
 ])
-def test_env_observations_equal_the_numpy_builders(env_id, kwargs):
+def test_env_observations_equal_the_numpy_builders(env_id, kwargs, backend):
     def run(fast: bool) -> list[dict[str, np.ndarray]]:
         env = gym.make(env_id, **kwargs).unwrapped
         env._fast_frames = fast
@@ -141,7 +176,8 @@ def test_env_observations_equal_the_numpy_builders(env_id, kwargs):
                 break
         return out
 
-    fast, slow = run(True), run(False)
+    with _backend(backend):
+        fast, slow = run(True), run(False)
     assert len(fast) == len(slow) > 50
     for a, b in zip(fast, slow):
         _same(a, b)

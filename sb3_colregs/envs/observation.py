@@ -34,6 +34,7 @@ from gymnasium import spaces
 
 from sb3_colregs.envs.frame_rows import CTE_CLIP, CTE_SCALE, GOAL_SCALE, ego_values, node_rows
 from sb3_colregs.envs.graph_features import IDX, LEN_SCALE, N_NODE_FEATURES, POS_SCALE, VEL_SCALE
+from sb3_colregs.planning import dstar_lite
 
 N_RULES = 6
 
@@ -57,6 +58,27 @@ def ego_feature_names(n_lookahead: int, n_sectors: int, manoeuvre: bool = False)
     if manoeuvre:
         names += list(MANOEUVRE_FEATURES)
     return tuple(names)
+
+
+# The compiled push kernel once imported, or the ImportError of the one attempt per process.
+_push_kernel: Any = None
+
+
+def _compiled_push() -> Any:
+    """The numba kernel of :meth:`ObservationBuilder.push_state` (:mod:`sb3_colregs.envs._frame_numba`), or None:
+    numba missing, or no compiled code wanted (``dstar_lite.set_default_backend("python")``): then the scalar
+    Python twin runs (:mod:`sb3_colregs.envs.frame_rows`), the same values."""
+    global _push_kernel
+    if dstar_lite.default_backend() == "python":
+        return None
+    if _push_kernel is None:
+        try:
+            from sb3_colregs.envs import _frame_numba
+
+            _push_kernel = _frame_numba.push_frame
+        except ImportError as err:
+            _push_kernel = err
+    return None if isinstance(_push_kernel, ImportError) else _push_kernel
 
 
 class ObservationBuilder:
@@ -318,27 +340,47 @@ class ObservationBuilder:
             raise ValueError("confidence: the builder was made with confidence=True; pass one per target")
         if len(ego) != self.ego_dim:
             raise ValueError(f"ego: expected {self.ego_dim} values ({self.ego_names}), got {len(ego)}")
-        seen, rows = node_rows(position, heading, velocity, sog, length, self.sensor_range, self.max_vessels - 1,
-                               ranges)
-        m = len(rows)
-        codes = roles.tolist()
-        hot = [(k, codes[i - 1]) for k, i in enumerate(seen, start=1) if codes[i - 1] > 0]
-        if hot and max(code for _, code in hot) >= N_RULES:
-            raise ValueError(f"roles: Encounter codes are < {N_RULES}, got {roles!r}")
         win = self._window
-        for arr in win.values():
-            arr[:-1] = arr[1:]  # numpy copies overlapping slices as if through a buffer
-        nodes, mask, rules = win["nodes"][-1], win["mask"][-1], win["rules"][-1]
-        nodes[:m] = rows
-        nodes[m:] = 0.0
-        mask[:m] = 1.0
-        mask[m:] = 0.0
-        rules.fill(0.0)
-        for k, code in hot:
-            rules[k, code] = 1.0
-        win["ego"][-1] = ego
+        kernel = _compiled_push()
+        if kernel is not None:
+            if ranges is None:
+                dp = position - position[0]
+                ranges = np.hypot(dp[:, 0], dp[:, 1])[1:]
+            rel = heading - heading[0]
+            seen_arr = kernel(
+                np.ascontiguousarray(position, dtype=np.float64), np.ascontiguousarray(velocity, dtype=np.float64),
+                np.asarray(sog, dtype=np.float64), np.asarray(length, dtype=np.float64),
+                np.asarray(ranges, dtype=np.float64), np.asarray(roles, dtype=np.int64), np.cos(rel), np.sin(rel),
+                float(np.cos(heading[0])), float(np.sin(heading[0])), float(self.sensor_range), self.max_vessels - 1,
+                np.asarray(ego, dtype=np.float64), win["nodes"], win["mask"], win["rules"], win["ego"])
+            if seen_arr.size and seen_arr[0] < 0:
+                raise ValueError(f"roles: Encounter codes are < {N_RULES}, got {roles!r}")
+            seen = seen_arr.tolist()
+            m = len(seen) + 1
+        else:
+            seen, rows = node_rows(position, heading, velocity, sog, length, self.sensor_range,
+                                   self.max_vessels - 1, ranges)
+            m = len(rows)
+            codes = roles.tolist()
+            hot = [(k, codes[i - 1]) for k, i in enumerate(seen, start=1) if codes[i - 1] > 0]
+            if hot and max(code for _, code in hot) >= N_RULES:
+                raise ValueError(f"roles: Encounter codes are < {N_RULES}, got {roles!r}")
+            for key in ("nodes", "mask", "rules", "ego"):
+                arr = win[key]
+                arr[:-1] = arr[1:]  # numpy copies overlapping slices as if through a buffer
+            nodes, mask, rules = win["nodes"][-1], win["mask"][-1], win["rules"][-1]
+            nodes[:m] = rows
+            nodes[m:] = 0.0
+            mask[:m] = 1.0
+            mask[m:] = 0.0
+            rules.fill(0.0)
+            for k, code in hot:
+                rules[k, code] = 1.0
+            win["ego"][-1] = ego
         if self.confidence:
-            conf = win["confidence"][-1]
+            conf_w = win["confidence"]
+            conf_w[:-1] = conf_w[1:]
+            conf = conf_w[-1]
             values = confidence.tolist()  # type: ignore[union-attr]
             conf[0] = 1.0
             conf[1:m] = [values[i - 1] for i in seen]

@@ -81,6 +81,25 @@ from sb3_colregs.world.waves import WaveMotion, sea_state
 _EPS_V2 = 1e-12  # (m/s)²: below this the relative velocity is treated as zero (CPA convention)
 
 
+def _cpa_arrays(pn: np.ndarray, pe: np.ndarray, wn: np.ndarray, we: np.ndarray, ranges: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """(DCPA, TCPA) of vessels at relative positions ``(pn, pe)`` moving at relative velocities ``(wn, we)``: the
+    array formula of :meth:`World.relative` (and the oracle of ``World._cpa_now``'s loop).
+
+    :param pn: (m,) north positions relative to the observer, m.
+    :param pe: (m,) east, m.
+    :param wn: (m,) north velocities relative to the observer, m/s.
+    :param we: (m,) east, m/s.
+    :param ranges: (m,) ranges, m (the DCPA of a vessel without relative motion).
+    """
+    v2 = wn * wn + we * we
+    moving = v2 > _EPS_V2
+    safe = np.where(moving, v2, 1.0)
+    tcpa = np.where(moving, -(pn * wn + pe * we) / safe, 0.0)
+    dcpa = np.where(moving, np.abs(pn * we - pe * wn) / np.sqrt(safe), ranges)
+    return dcpa, tcpa
+
+
 @dataclass(frozen=True)
 class WorldConfig:
     """Options of the :class:`World`.
@@ -537,16 +556,23 @@ class World:
     # ------------------------------------------------------------------ read-only views
     def _cpa_now(self) -> tuple[np.ndarray, np.ndarray]:
         if self._cpa is None:
-            vn, ve = self._vn, self._ve
-            pn, pe = self._pn, self._pe
-            wn = vn[1:] - vn[0]
-            we = ve[1:] - ve[0]
-            v2 = wn * wn + we * we
-            moving = v2 > _EPS_V2
-            safe = np.where(moving, v2, 1.0)
-            tcpa = np.where(moving, -(pn * wn + pe * we) / safe, 0.0)
-            dcpa = np.where(moving, np.abs(pn * we - pe * wn) / np.sqrt(safe), self.ranges)
-            self._cpa = (dcpa, tcpa)
+            # On demand (the env reads it every step, World.step never): a loop over the targets in floats, the
+            # same IEEE operations as the array formula of :func:`_cpa_arrays` (the oracle in the tests) for a
+            # third of its ~12 µs of numpy calls on a handful of targets.
+            vn, ve = self._vn.tolist(), self._ve.tolist()
+            vn0, ve0 = vn[0], ve[0]
+            dcpa, tcpa = [], []
+            for pn, pe, r, vni, vei in zip(self._pn.tolist(), self._pe.tolist(), self.ranges.tolist(), vn[1:], ve[1:]):
+                wn = vni - vn0
+                we = vei - ve0
+                v2 = wn * wn + we * we
+                if v2 > _EPS_V2:
+                    tcpa.append(-(pn * wn + pe * we) / v2)
+                    dcpa.append(abs(pn * we - pe * wn) / math.sqrt(v2))
+                else:
+                    tcpa.append(0.0)
+                    dcpa.append(r)
+            self._cpa = (np.array(dcpa, dtype=np.float64), np.array(tcpa, dtype=np.float64))
         return self._cpa
 
     @property
@@ -594,13 +620,7 @@ class World:
         pn = north[others] - north[ship]
         pe = east[others] - east[ship]
         ranges = np.hypot(pn, pe)
-        wn = vn[others] - vn[ship]
-        we = ve[others] - ve[ship]
-        v2 = wn * wn + we * we
-        moving = v2 > _EPS_V2
-        safe = np.where(moving, v2, 1.0)
-        tcpa = np.where(moving, -(pn * wn + pe * we) / safe, 0.0)
-        dcpa = np.where(moving, np.abs(pn * we - pe * wn) / np.sqrt(safe), ranges)
+        dcpa, tcpa = _cpa_arrays(pn, pe, vn[others] - vn[ship], ve[others] - ve[ship], ranges)
         return RelativeKinematics(
             ship=ship,
             rows=others,
