@@ -1,7 +1,8 @@
 """The env step's scalar fast paths against the numpy code they replaced (kept here as the oracles).
 
-Covered: the action check, the role references of the compliance term, the risk monitor, and the navigation
-stack's shortcut on steps without a radar sweep (against the stack forced to build ``World.relative`` every step).
+Covered: the action check, the role references of the compliance term, the risk monitor, the navigation stack's
+shortcut on steps without a radar sweep (against the stack forced to build ``World.relative`` every step), and the
+world's own-ship CPA loop (against the array formula).
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
+from conftest import open_water
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -19,6 +21,8 @@ from sb3_colregs.colregs import Encounter
 from sb3_colregs.envs.nav import _checked_action, _checked_action_values
 from sb3_colregs.envs.reward import RoleReference
 from sb3_colregs.navigation import RiskMonitor
+from sb3_colregs.scenarios.generators import generate
+from sb3_colregs.world.world import World, _cpa_arrays
 
 
 class _RiskMonitorReference(RiskMonitor):
@@ -135,3 +139,25 @@ def test_stack_without_the_relative_view_between_sweeps_equals_the_full_one():
     assert fast[0] == slow[0]
     assert fast[1] == slow[1] and any(reason == "predicted obstacles" for _, reason in fast[1])  # a risk replan ran
     assert fast[2].tobytes() == slow[2].tobytes()
+
+
+@pytest.mark.parametrize("n_targets", [1, 4, 19])
+def test_own_ship_cpa_loop_equals_the_array_formula(n_targets):
+    spec = generate("random", np.random.default_rng(n_targets), n_targets=n_targets)
+    world = World(spec, np.random.default_rng(0))
+    for step in range(30):
+        world.step(0.1 * math.sin(0.3 * step), 5.0)
+        dcpa, tcpa = world.dcpa, world.tcpa
+        want = _cpa_arrays(world._pn, world._pe, world._vn[1:] - world._vn[0], world._ve[1:] - world._ve[0],
+                           world.ranges)
+        assert dcpa.tobytes() == want[0].tobytes() and tcpa.tobytes() == want[1].tobytes()
+
+
+def test_own_ship_cpa_without_relative_motion_is_the_range():
+    # ts0 sails with the own ship (same course and speed): no relative motion, DCPA = range, TCPA = 0 (by hand).
+    world = World(open_water([(3000.0, 5000.0, 0.0, 5.0), (5000.0, 6000.0, math.pi, 5.0)]), np.random.default_rng(0))
+    world.step(0.0, 5.0)
+    assert world.tcpa[0] == 0.0 and world.dcpa[0] == world.ranges[0] == pytest.approx(2000.0)
+    # ts1 on the reciprocal course 1 km to the east, 4 km ahead (less the 10 m closed in the first second):
+    # DCPA 1 km, TCPA 3990 m / 10 m/s = 399 s.
+    assert world.dcpa[1] == pytest.approx(1000.0) and world.tcpa[1] == pytest.approx(399.0)
