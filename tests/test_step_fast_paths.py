@@ -1,13 +1,14 @@
 """The env step's scalar fast paths against the numpy code they replaced (kept here as the oracles).
 
 Covered: the action check, the role references of the compliance term, the risk monitor, the navigation stack's
-shortcut on steps without a radar sweep (against the stack forced to build ``World.relative`` every step), and the
+own-ship shortcut past ``World.relative`` (against the stack's previous sensing, which built it every step), and the
 world's own-ship CPA loop (against the array formula).
 """
 
 from __future__ import annotations
 
 import math
+import types
 
 import gymnasium as gym
 import numpy as np
@@ -116,12 +117,22 @@ def test_action_values_refuse_what_the_check_refuses(action):
         _checked_action_values(action)
 
 
-def test_stack_without_the_relative_view_between_sweeps_equals_the_full_one():
+def _sense_reference(stack, world):
+    rel = world.relative(stack.ship)
+    fix = stack.radar.sweep(world.time, rel.ranges, rel.position, rel.velocity, stack._rng)
+    if fix is not None:
+        stack.tracking.add(fix)
+    if stack.sensing is not None:
+        stack.tracks = stack.sensing.update(world, rel, stack.ship, stack._rng)
+    return rel
+
+
+def test_stack_without_the_relative_view_equals_the_full_one():
     def run(full_view: bool) -> tuple[list, list, np.ndarray]:
         env = gym.make("ColregsCrossing-v0").unwrapped
         env.reset(seed=1)
-        if full_view:
-            env.navigation.radar.due = lambda t: True  # every step takes the World.relative path
+        if full_view:  # the stack's sensing before the shortcut (verbatim): World.relative every step
+            env.navigation._sense = types.MethodType(_sense_reference, env.navigation)
         rng = np.random.default_rng(1001)
         trace = []
         for _ in range(750):  # the risk replan of this episode comes at step 730

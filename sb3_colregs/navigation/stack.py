@@ -231,10 +231,15 @@ class NavigationStack:
         return world.relative(self.ship)
 
     def _sense(self, world: Any) -> Any:
-        if self.ship == 0 and self.sensing is None and self.duties is None and not self.radar.due(world.time):
-            # Only the risk monitor reads the other vessels this step, and only their ranges and CPA: the own
-            # ship's, which World.relative(0) would copy bit for bit, without building the full view.
-            return _OwnRisk(world.ranges, world.dcpa, world.tcpa)
+        if self.ship == 0 and self.sensing is None and self.duties is None:
+            # Only the radar and the risk monitor read the other vessels: the own ship's ranges, CPA, positions and
+            # velocities, which World.relative(0) would copy bit for bit into a full view.
+            own = _OwnRisk(world.ranges, world.dcpa, world.tcpa)
+            if self.radar.due(world.time):
+                fix = self.radar.sweep(world.time, own.ranges, world.fleet.position[1:], world.velocity[1:], self._rng)
+                if fix is not None:
+                    self.tracking.add(fix)
+            return own
         rel = self._relative(world)
         fix = self.radar.sweep(world.time, rel.ranges, rel.position, rel.velocity, self._rng)
         if fix is not None:
