@@ -456,10 +456,16 @@ class ColregsNavEnv(gym.Env):
         rc, fleet, p = cfg.reward, world.fleet, world.params[0]
         collided = world.collision or world.grounded
         dcpa, roles = world.dcpa, world.roles
-        at_risk = (world.tcpa > 0) & (world.ranges < cfg.world.colregs.r_colregs)
+        r_colregs = cfg.world.colregs.r_colregs
         # Leaving the area is a failed mission, penalised like a collision: without it, driving off the chart
         # would end a stream of negative rewards for free (an exploit SAC finds early in training).
-        safety = safety_term(rc, collided or world.out_of_area, dcpa, at_risk)
+        if collided or world.out_of_area:
+            safety = -rc.c_collision  # safety_term's first case
+        elif any(t > 0 and r < r_colregs and d <= rc.d_safe
+                 for t, r, d in zip(world.tcpa.tolist(), world.ranges.tolist(), dcpa.tolist())):
+            safety = safety_term(rc, False, dcpa, (world.tcpa > 0) & (world.ranges < r_colregs))
+        else:
+            safety = 0.0  # safety_term without a closing target inside d_safe (most steps), without its numpy calls
         if roles.any():
             course_change, speed_change = self._reference.changes(float(fleet.cog[0]), float(fleet.speed[0]))
             compliance = compliance_term(rc, roles, course_change, speed_change, dcpa, world.ranges)
