@@ -525,7 +525,8 @@ class ColregsNavEnv(gym.Env):
             current: Any = np.zeros(2) if reference else (0.0, 0.0)
         else:
             current = world.current.velocity(own[None])[0]
-        ego_kwargs = dict(
+        b = self._builder
+        ego = (b.ego_vector if reference else b.ego_values)(
             own_position=own, own_heading=float(heading[0]), sog=float(fleet.sog[0]),
             yaw_rate_frac=float(fleet.yaw_rate[0]) / p.r_max, rudder_frac=float(fleet.rudder[0]) / p.delta_max,
             speed_cmd_frac=self._speed_cmd_frac, cte=g.cross_track_error, heading_error=g.heading_error,
@@ -533,8 +534,6 @@ class ColregsNavEnv(gym.Env):
             time_left_frac=max(0.0, 1.0 - world.time / self.time_limit),
             manoeuvre=self._manoeuvre_features() if cfg.observe_manoeuvre else None,
         )
-        b = self._builder
-        ego = b.ego_vector(**ego_kwargs) if reference else b.ego_values(**ego_kwargs)
         if self._fused:
             return self._fused_inputs(ego)
         return pos, heading, world.velocity, fleet.sog, world.lengths, world.roles, ego

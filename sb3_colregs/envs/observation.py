@@ -302,11 +302,32 @@ class ObservationBuilder:
             out[key] = win.copy()
         return out
 
-    def ego_values(self, **kwargs: Any) -> list[float]:
+    def ego_values(
+        self,
+        *,
+        own_position: np.ndarray,
+        own_heading: float,
+        sog: float,
+        yaw_rate_frac: float,
+        rudder_frac: float,
+        speed_cmd_frac: float,
+        cte: float,
+        heading_error: float,
+        waypoints: np.ndarray,
+        goal: np.ndarray,
+        land_ranges: Sequence[float],
+        current: Sequence[float],
+        time_left_frac: float,
+        manoeuvre: tuple[float, float] | None = None,
+    ) -> list[float]:
         """:meth:`ego_vector` as a list of floats, bit for bit, without the numpy calls on tiny arrays
-        (:func:`~sb3_colregs.envs.frame_rows.ego_values`); takes :meth:`ego_vector`'s keyword arguments
-        (``land_ranges`` and ``current`` may be any sequences of floats)."""
-        return ego_values(land_range=self.land_range, with_manoeuvre=self.manoeuvre, **kwargs)
+        (:func:`~sb3_colregs.envs.frame_rows.ego_values`); the same arguments (``land_ranges`` and ``current`` may
+        be any sequences of floats)."""
+        return ego_values(
+            own_position=own_position, own_heading=own_heading, sog=sog, yaw_rate_frac=yaw_rate_frac,
+            rudder_frac=rudder_frac, speed_cmd_frac=speed_cmd_frac, cte=cte, heading_error=heading_error,
+            waypoints=waypoints, goal=goal, land_ranges=land_ranges, land_range=self.land_range, current=current,
+            time_left_frac=time_left_frac, manoeuvre=manoeuvre, with_manoeuvre=self.manoeuvre)
 
     def push_state(
         self,
