@@ -17,7 +17,8 @@ around each ``env.step`` only) but is timed and reported separately. Each repeat
 = repeat index), runs ``--warmup`` untimed steps, then ``--steps`` timed steps. Reported: the median (and min)
 over repeats of steps/s (also without the steps in which the coordinator replanned the global route, which
 cost ~0.1-1 s each), and the median reset time over every reset of the run. ``--backend`` runs the whole
-benchmark once per D* Lite backend of the coordinator's planner, one after the other in this process.
+benchmark once per D* Lite backend of the coordinator's planner, one after the other in this process (``python``
+also turns off the other compiled kernels: the smoothing's segment costs and the observation frame).
 
 ``--ratio`` (issue #13's measure: env step ≤ 3× world step) also times ``World.step`` of the 5-ship crossing exactly
 as ``bench_world.py`` does (its ``bench``: scenario ``generate("crossing", default_rng(0))``, trajectory recorded as

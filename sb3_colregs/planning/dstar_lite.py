@@ -67,6 +67,9 @@ _kernels: ModuleType | ImportError | None = None
 def set_default_backend(backend: str) -> None:
     """Set the backend of planners built without an explicit ``backend`` (e.g. inside an env's coordinator).
 
+    The other numba kernels of the env step follow it (the smoothing's segment costs, the observation frame):
+    ``"python"`` runs no compiled code at all, with the same results.
+
     :param backend: ``"auto"``, ``"numba"`` or ``"python"`` (module docstring).
     :raises ValueError: for another name.
     """
