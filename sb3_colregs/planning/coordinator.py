@@ -245,6 +245,7 @@ class Coordinator:
             cost_grid=self.base_costs * self._route_mult * self._obstacle_mult,
         )
         self._wp = wp
+        self._goal_ne = (float(wp[-1, 0]), float(wp[-1, 1]))  # the route's last waypoint, read every step
         seg = np.diff(wp, axis=0)
         length = np.hypot(seg[:, 0], seg[:, 1])
         self._seg_len = length.tolist()
@@ -373,7 +374,7 @@ class Coordinator:
             along, cte = self._track(pn, pe)
         k = self._segment
         course = self._seg_course[k]
-        goal = self._wp[-1]
+        gn, ge = self._goal_ne
         return Guidance(
             waypoints=self._lookahead[k : k + cfg.n_lookahead].copy(),
             cross_track_error=cte,
@@ -381,7 +382,7 @@ class Coordinator:
             course=course,
             along_track=along,
             route_length=self._cum[-1],
-            distance_to_goal=math.hypot(float(goal[0]) - pn, float(goal[1]) - pe),
+            distance_to_goal=math.hypot(gn - pn, ge - pe),
             segment=k,
             replanned=replanned,
         )
