@@ -2,7 +2,8 @@
 
 Covered: the action check, the role references of the compliance term, the risk monitor, the navigation stack's
 own-ship shortcut past ``World.relative`` (against the stack's previous sensing, which built it every step), and the
-world's own-ship CPA loop (against the array formula).
+world's own-ship CPA loop (against the array formula), the compliance term in floats (against ``compliance_term``)
+and ``World.velocity`` filled in place (against ``np.stack``).
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from hypothesis import strategies as st
 import sb3_colregs  # noqa: F401  (registers the envs)
 from sb3_colregs.colregs import Encounter
 from sb3_colregs.envs.nav import _checked_action, _checked_action_values
-from sb3_colregs.envs.reward import RoleReference
+from sb3_colregs.envs.reward import RewardConfig, RoleReference, compliance_from_references, compliance_term
 from sb3_colregs.navigation import RiskMonitor
 from sb3_colregs.scenarios.generators import generate
 from sb3_colregs.world.world import World, _cpa_arrays
@@ -172,3 +173,46 @@ def test_own_ship_cpa_without_relative_motion_is_the_range():
     # ts1 on the reciprocal course 1 km to the east, 4 km ahead (less the 10 m closed in the first second):
     # DCPA 1 km, TCPA 3990 m / 10 m/s = 399 s.
     assert world.dcpa[1] == pytest.approx(1000.0) and world.tcpa[1] == pytest.approx(399.0)
+
+
+@settings(max_examples=150, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(0, 20))
+def test_compliance_from_references_equals_compliance_term(seed, n):
+    rng = np.random.default_rng(seed)
+    cfg = RewardConfig()
+    reference = RoleReference(n)
+    reference.course = rng.uniform(-4.0, 4.0, n)
+    reference.speed = rng.choice([0.1, 0.5, 5.0], n)
+    roles = rng.choice(6, n, p=[0.3, 0.14, 0.14, 0.14, 0.14, 0.14]).astype(np.int8)  # up to 20 shown: both sums
+    course, speed = float(rng.uniform(-math.pi, math.pi)), float(rng.uniform(0.0, 8.0))
+    dcpa, ranges = rng.uniform(0.0, 1500.0, n), rng.uniform(100.0, 5000.0, n)
+    want = compliance_term(cfg, roles, *reference.changes(course, speed), dcpa, ranges)
+    got = compliance_from_references(cfg, roles, reference, course, speed, dcpa, ranges)
+    assert np.float64(got).tobytes() == np.float64(want).tobytes()
+
+
+def test_world_velocity_equals_the_stacked_components():
+    world = World(generate("random", np.random.default_rng(5), n_targets=6), np.random.default_rng(0))
+    world.step(0.1, 5.0)
+    v = world.velocity
+    want = np.stack((world._vn, world._ve), axis=-1)
+    assert v.tobytes() == want.tobytes() and v.strides == want.strides and v.flags.owndata
+
+
+@pytest.mark.parametrize("code", [1, 2, 4, 3, 5])
+def test_compliance_from_references_with_many_targets_of_one_role(code):
+    # 8-15 targets of one role: numpy's pairwise sum then differs from a plain loop in the last bit for about one
+    # draw in five, so the float path must hand over to compliance_term; small course changes keep the terms unclipped.
+    cfg = RewardConfig()
+    for seed in range(40):
+        rng = np.random.default_rng(seed)
+        n = int(rng.integers(8, 16))
+        reference = RoleReference(n)
+        course = float(rng.uniform(-math.pi, math.pi))
+        reference.course = course + rng.uniform(-0.4, 0.4, n)
+        reference.speed = rng.uniform(4.0, 6.0, n)
+        roles = np.full(n, code, dtype=np.int8)
+        dcpa, ranges = rng.uniform(600.0, 1500.0, n), rng.uniform(100.0, 5000.0, n)
+        want = compliance_term(cfg, roles, *reference.changes(course, 5.0), dcpa, ranges)
+        got = compliance_from_references(cfg, roles, reference, course, 5.0, dcpa, ranges)
+        assert np.float64(got).tobytes() == np.float64(want).tobytes()

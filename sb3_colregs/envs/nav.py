@@ -17,7 +17,7 @@ from sb3_colregs.envs.observation import ObservationBuilder
 from sb3_colregs.envs.reward import (
     RewardConfig,
     RoleReference,
-    compliance_term,
+    compliance_from_references,
     efficiency_term,
     safety_term,
     total_reward,
@@ -466,11 +466,9 @@ class ColregsNavEnv(gym.Env):
             safety = safety_term(rc, False, dcpa, (world.tcpa > 0) & (world.ranges < r_colregs))
         else:
             safety = 0.0  # safety_term without a closing target inside d_safe (most steps), without its numpy calls
-        if roles.any():
-            course_change, speed_change = self._reference.changes(float(fleet.cog[0]), float(fleet.speed[0]))
-            compliance = compliance_term(rc, roles, course_change, speed_change, dcpa, world.ranges)
-        else:
-            compliance = 0.0  # compliance_term's value without a latched role (most steps)
+        # compliance_term on the role references' changes, in floats (bit for bit; 0.0 without a latched role)
+        compliance = compliance_from_references(rc, roles, self._reference, float(fleet.cog[0]),
+                                                float(fleet.speed[0]), dcpa, world.ranges)
         if rc.compliance == "rules":
             potential, compliance = compliance, shaping(compliance, self._potential, rc.shaping_gamma, terminal)
             self._potential = potential

@@ -213,6 +213,70 @@ def compliance_term(
     return total
 
 
+# Below this many selected targets numpy's sum is a plain loop from 0.0 (pairwise summation starts at 8 terms), which
+# compliance_from_references reproduces with floats; with more it calls compliance_term itself.
+_SEQUENTIAL_SUM = 8
+_GIVE_WAY_CODES = frozenset(np.flatnonzero(_GIVE_WAY_TURN).tolist())
+_OVERTAKING_CODES = frozenset(np.flatnonzero(_OVERTAKING).tolist())
+_STAND_ON_CODES = frozenset(np.flatnonzero(_STAND_ON).tolist())
+
+
+def compliance_from_references(
+    cfg: RewardConfig, roles: np.ndarray, reference: RoleReference, course: float, speed: float, dcpa: np.ndarray,
+    ranges: np.ndarray,
+) -> float:
+    """``compliance_term(cfg, roles, *reference.changes(course, speed), dcpa, ranges)``, bit for bit, in floats.
+
+    The env's hot path: a handful of targets, so a loop over Python floats instead of ~15 numpy calls (the same IEEE
+    operations: Python's float ``%`` and ``np.remainder`` both take ``fmod`` and add the divisor on a sign
+    mismatch; the sums run from 0.0 in target order as numpy's do below 8 terms).
+
+    :param cfg: reward constants.
+    :param roles: (M,) latched ``Encounter`` codes.
+    :param reference: the course and speed references of the roles.
+    :param course: own course over ground now, rad.
+    :param speed: own speed over ground now, m/s.
+    :param dcpa: (M,) DCPA, m.
+    :param ranges: (M,) ranges, m.
+    :return: the compliance term.
+    """
+    codes = roles.tolist()
+    if not any(codes):
+        return 0.0
+    ref = cfg.course_change_ref
+    give_way, overtaking, stand = [], [], []
+    two_pi = 2.0 * math.pi
+    courses, speeds = reference.course.tolist(), reference.speed.tolist()
+    for code, c_ref, s_ref, d, r in zip(codes, courses, speeds, dcpa.tolist(), ranges.tolist()):
+        if code in _GIVE_WAY_CODES:
+            turn = (((course - c_ref) + math.pi) % two_pi - math.pi) / ref
+            give_way.append(-1.0 if turn < -1.0 else (1.0 if turn > 1.0 else turn))
+        elif code in _OVERTAKING_CODES:
+            a = abs((((course - c_ref) + math.pi) % two_pi - math.pi) / ref)
+            overtaking.append(1.0 if a > 1.0 else a)
+        elif code in _STAND_ON_CODES and not (r < cfg.stage3_range and d < cfg.d_safe):
+            turn = (((course - c_ref) + math.pi) % two_pi - math.pi) / ref
+            ds = (speed - s_ref) / (0.1 if s_ref < 0.1 else s_ref)
+            dev = abs(turn) + abs(ds) / cfg.speed_change_ref
+            stand.append(1.0 if dev > 1.0 else dev)
+    if max(len(give_way), len(overtaking), len(stand)) >= _SEQUENTIAL_SUM:
+        return compliance_term(cfg, roles, *reference.changes(course, speed), dcpa, ranges)
+    total = 0.0
+    for v in give_way:
+        total += v
+    total = cfg.c_give_way * total
+    acc = 0.0
+    for v in overtaking:
+        acc += v
+    total += cfg.c_overtake * acc
+    if stand:
+        acc = 0.0
+        for v in stand:
+            acc += v
+        total -= cfg.c_stand_on * acc
+    return total
+
+
 def efficiency_term(
     cfg: RewardConfig, progress_m: float, cte_m: float, rudder_frac: float, accel_frac: float, reached_goal: bool,
     energy_frac: float = 0.0,

@@ -588,7 +588,10 @@ class World:
     @property
     def velocity(self) -> np.ndarray:
         """(n, 2) ground velocities (north, east) in m/s, current included (fresh array)."""
-        return np.stack((self._vn, self._ve), axis=-1)
+        out = np.empty((self.n, 2))  # np.stack's values and layout, without its ~3 µs of Python
+        out[:, 0] = self._vn
+        out[:, 1] = self._ve
+        return out
 
     def relative(self, ship: int) -> RelativeKinematics:
         """The other vessels from fleet row ``ship``'s point of view (computed on demand, fresh arrays).
