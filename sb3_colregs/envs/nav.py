@@ -17,7 +17,7 @@ from sb3_colregs.envs.observation import ObservationBuilder
 from sb3_colregs.envs.reward import (
     RewardConfig,
     RoleReference,
-    compliance_term,
+    compliance_from_references,
     efficiency_term,
     safety_term,
     total_reward,
@@ -295,6 +295,9 @@ class ColregsNavEnv(gym.Env):
                                            cfg.land_range, cfg.sensor_range, cfg.observe_manoeuvre,
                                            confidence=self._fused)
         self._world_config = cfg.world_config()
+        #: Build the step's frame with the scalar builder (False: the numpy reference, for the tests).
+        self._fast_frames = True
+        self._open_sea = (float(cfg.land_range),) * cfg.n_sectors  # the land ranges without islands
         self.observation_space = self._builder.observation_space
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         self.world: World | None = None
@@ -351,9 +354,13 @@ class ColregsNavEnv(gym.Env):
 
     def action_to_commands(self, action: np.ndarray) -> tuple[float, float]:
         """Map an action in [−1, 1]² to (rudder command in rad, speed command in m/s)."""
-        p = self.own_params
         a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
-        return float(a[0]) * p.delta_max, p.U_min + 0.5 * (float(a[1]) + 1.0) * (p.U_max - p.U_min)
+        return self._commands(float(a[0]), float(a[1]))
+
+    def _commands(self, rudder: float, speed: float) -> tuple[float, float]:
+        """:meth:`action_to_commands` of an action already clipped to [−1, 1]², as two floats."""
+        p = self.own_params
+        return rudder * p.delta_max, p.U_min + 0.5 * (speed + 1.0) * (p.U_max - p.U_min)
 
     def commands_to_action(self, rudder: float, speed: float) -> np.ndarray:
         """Inverse of :meth:`action_to_commands` (clipped to the action box)."""
@@ -408,12 +415,12 @@ class ColregsNavEnv(gym.Env):
             # Gymnasium leaves stepping past the end undefined; here it would pay the goal bonus again and flip
             # ``terminated`` back to False, so it is an error, like stepping before reset.
             raise RuntimeError("ColregsNavEnv: the episode has ended (terminated or truncated); call reset()")
-        a = _checked_action(action)
+        rudder, speed = _checked_action_values(action)
         prev_goal, prev_speed = world.goal_distance, float(world.fleet.speed[0])
         prev_energy = float(world.energy.energy_j[0])
-        world.step(*self.action_to_commands(a), self.config.dt)
+        world.step(*self._commands(rudder, speed), self.config.dt)
         self._step_energy = float(world.energy.energy_j[0]) - prev_energy
-        self._speed_cmd_frac = float(a[1])
+        self._speed_cmd_frac = speed
         self.guidance = self.navigation.update(world)
         self._reference.update(world.roles, float(world.fleet.cog[0]), float(world.fleet.speed[0]))
         success = world.goal_distance <= self.config.goal_radius
@@ -431,7 +438,7 @@ class ColregsNavEnv(gym.Env):
         }
         if self._fused:
             info["sensing"] = self._sensing_info()
-        obs = self._builder.push(self._frame())
+        obs = self._push_frame()
         self._episode_over = terminated or truncated
         if terminated or truncated:
             if self.config.reward.compliance == "rules":
@@ -448,12 +455,20 @@ class ColregsNavEnv(gym.Env):
         world, cfg = self.world, self.config
         rc, fleet, p = cfg.reward, world.fleet, world.params[0]
         collided = world.collision or world.grounded
-        at_risk = (world.tcpa > 0) & (world.ranges < cfg.world.colregs.r_colregs)
+        dcpa, roles = world.dcpa, world.roles
+        r_colregs = cfg.world.colregs.r_colregs
         # Leaving the area is a failed mission, penalised like a collision: without it, driving off the chart
         # would end a stream of negative rewards for free (an exploit SAC finds early in training).
-        safety = safety_term(rc, collided or world.out_of_area, world.dcpa, at_risk)
-        course_change, speed_change = self._reference.changes(float(fleet.cog[0]), float(fleet.speed[0]))
-        compliance = compliance_term(rc, world.roles, course_change, speed_change, world.dcpa, world.ranges)
+        if collided or world.out_of_area:
+            safety = -rc.c_collision  # safety_term's first case
+        elif any(t > 0 and r < r_colregs and d <= rc.d_safe
+                 for t, r, d in zip(world.tcpa.tolist(), world.ranges.tolist(), dcpa.tolist())):
+            safety = safety_term(rc, False, dcpa, (world.tcpa > 0) & (world.ranges < r_colregs))
+        else:
+            safety = 0.0  # safety_term without a closing target inside d_safe (most steps), without its numpy calls
+        # compliance_term on the role references' changes, in floats (bit for bit; 0.0 without a latched role)
+        compliance = compliance_from_references(rc, roles, self._reference, float(fleet.cog[0]),
+                                                float(fleet.speed[0]), dcpa, world.ranges)
         if rc.compliance == "rules":
             potential, compliance = compliance, shaping(compliance, self._potential, rc.shaping_gamma, terminal)
             self._potential = potential
@@ -477,16 +492,39 @@ class ColregsNavEnv(gym.Env):
         )
 
     def _frame(self) -> dict[str, np.ndarray]:
+        """The present frame from the numpy reference builder (at reset; the oracle of :meth:`_push_frame`)."""
+        return self._builder.frame(*self._frame_inputs(reference=True))
+
+    def _push_frame(self) -> dict[str, np.ndarray]:
+        """Slide the observation window by the present frame: the scalar builder writing straight into the
+        window (bit for bit ``push(_frame())``, ``tests/test_frame_rows.py``), or the numpy reference with
+        ``_fast_frames = False``."""
+        if not self._fast_frames:
+            return self._builder.push(self._frame())
+        inputs = self._frame_inputs(reference=False)
+        if self._fused:
+            return self._builder.push_state(*inputs)
+        return self._builder.push_state(*inputs, ranges=self.world.ranges)
+
+    def _frame_inputs(self, reference: bool) -> tuple[Any, ...]:
+        """The arguments of ``ObservationBuilder.frame`` / ``push_state`` now; the ego vector from the numpy
+        reference (``reference``) or its scalar twin."""
         world, cfg, g = self.world, self.config, self.guidance
         fleet = world.fleet
         p = world.params[0]
         pos = fleet.position
         heading = fleet.heading
         own = pos[0]
-        land = (world.chart.sector_ranges(own, float(heading[0]), cfg.n_sectors, cfg.land_range)
-                if world.chart.islands else np.full(cfg.n_sectors, cfg.land_range))
-        current = world.current.velocity(own[None])[0] if not world.current.is_zero else np.zeros(2)
-        ego = self._builder.ego_vector(
+        if world.chart.islands:
+            land: Any = world.chart.sector_ranges(own, float(heading[0]), cfg.n_sectors, cfg.land_range)
+        else:
+            land = np.full(cfg.n_sectors, cfg.land_range) if reference else self._open_sea
+        if world.current.is_zero:
+            current: Any = np.zeros(2) if reference else (0.0, 0.0)
+        else:
+            current = world.current.velocity(own[None])[0]
+        b = self._builder
+        ego = (b.ego_vector if reference else b.ego_values)(
             own_position=own, own_heading=float(heading[0]), sog=float(fleet.sog[0]),
             yaw_rate_frac=float(fleet.yaw_rate[0]) / p.r_max, rudder_frac=float(fleet.rudder[0]) / p.delta_max,
             speed_cmd_frac=self._speed_cmd_frac, cte=g.cross_track_error, heading_error=g.heading_error,
@@ -495,8 +533,8 @@ class ColregsNavEnv(gym.Env):
             manoeuvre=self._manoeuvre_features() if cfg.observe_manoeuvre else None,
         )
         if self._fused:
-            return self._fused_frame(ego)
-        return self._builder.frame(pos, heading, world.velocity, fleet.sog, world.lengths, world.roles, ego)
+            return self._fused_inputs(ego)
+        return pos, heading, world.velocity, fleet.sog, world.lengths, world.roles, ego
 
     def _manoeuvre_features(self) -> tuple[float, float] | None:
         m = self.navigation.manoeuvre
@@ -505,8 +543,8 @@ class ColregsNavEnv(gym.Env):
         fleet = self._require_world().fleet
         return float(wrap_to_pi(m.course - float(fleet.cog[0]))), float(m.speed_factor)
 
-    def _fused_frame(self, ego: np.ndarray) -> dict[str, np.ndarray]:
-        """The frame with the vessel nodes from the confirmed tracks (own ship from its own navigation)."""
+    def _fused_inputs(self, ego: Any) -> tuple[Any, ...]:
+        """The frame's inputs with the vessel nodes from the confirmed tracks (own ship from its own navigation)."""
         world, fleet = self.world, self.world.fleet
         tr = self.navigation.tracks
         k = 0 if tr is None else len(tr)
@@ -530,7 +568,7 @@ class ColregsNavEnv(gym.Env):
             roles[real] = np.asarray(world.roles)[tr.truth[real]]
             conf = tr.confidence
         sog = np.hypot(vel[:, 0], vel[:, 1])
-        return self._builder.frame(pos, heading, vel, sog, length, roles, ego, confidence=conf)
+        return pos, heading, vel, sog, length, roles, ego, conf
 
     def sensing_health(self) -> float:
         """Health of what the agent sees, in [0, 1]: 1 with the ground-truth observation; with the fused one the
@@ -574,6 +612,19 @@ class ColregsNavEnv(gym.Env):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+def _checked_action_values(action: np.ndarray) -> tuple[float, float]:
+    """:func:`_checked_action` as two floats; a float32/float64 array of shape (2,) (what SB3 and the tests pass)
+    takes a path without numpy calls (~1 µs instead of ~9 µs), anything else the full check."""
+    if type(action) is np.ndarray and action.shape == (2,) and action.dtype.char in "fd":
+        a0, a1 = action.tolist()  # exact: float32 and float64 values are doubles
+        if math.isfinite(a0) and math.isfinite(a1):
+            # np.clip's values (-0.0 included) without the ufunc call.
+            a0 = -1.0 if a0 < -1.0 else (1.0 if a0 > 1.0 else a0)
+            return a0, (-1.0 if a1 < -1.0 else (1.0 if a1 > 1.0 else a1))
+    a = _checked_action(action)
+    return float(a[0]), float(a[1])
 
 
 def _checked_action(action: np.ndarray) -> np.ndarray:
