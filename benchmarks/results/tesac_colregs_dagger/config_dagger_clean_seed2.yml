@@ -1,0 +1,104 @@
+command: 'python -m sb3_colregs.train --algo tesac --env ColregsNav-v0 --curriculum
+  --curriculum-start 3 --seed 2 --hyperparams hyperparams/tesac_demo.yml --n-timesteps
+  1 --demo-episodes 20 --demo-controller colregs --bc-steps 3000 --critic-warmup 3000
+  --bc-alpha 1.0 --learning-starts 1000 --eval-freq 0 --save-freq 0 --log-folder runs/logs_dagger_clean
+  --env-kwargs {"coordination": "role_aware", "observe_manoeuvre": true, "reward":
+  {"compliance": "rules"}} --dagger-rounds 3 --dagger-episodes 10 --bc-labels clean'
+algo: tesac
+env: ColregsNav-v0
+env_kwargs:
+  coordination: role_aware
+  observe_manoeuvre: true
+  reward:
+    compliance: rules
+  scenario: random
+  scenario_kwargs:
+    max_targets: 3
+    route_length:
+    - 3000.0
+    - 4000.0
+    colregs_fraction: 0.5
+preset: cpu
+encoder: null
+seed: 2
+n_timesteps: 1
+n_envs: 1
+curriculum: true
+curriculum_start: 3
+load: null
+resumed_from: null
+save_replay_buffer: false
+demo_episodes: 20
+demo_controller: colregs
+bc_steps: 3000
+critic_warmup: 3000
+bc_alpha: 1.0
+demonstrations:
+  episodes: 20
+  transitions: 16049
+  success_rate: 0.95
+  extra_transitions: 0
+  controller: colregs
+  bc_steps: 3000
+  bc_loss_first: 1.759892463684082
+  bc_loss_last: -6.938931975364685
+  dagger:
+  - round: 1
+    beta: 0.5
+    episodes: 10
+    transitions: 7816
+    success_rate: 1.0
+    learner_share: 0.49948822927328557
+    label_gap:
+    - 0.06590282917022705
+    - 0.00044914003228768706
+    bc_loss_last: -5.622295255661011
+  - round: 2
+    beta: 0.25
+    episodes: 10
+    transitions: 7913
+    success_rate: 1.0
+    learner_share: 0.7487678503728042
+    label_gap:
+    - 0.10580844432115555
+    - 0.0004230226913932711
+    bc_loss_last: -6.574196164608002
+  - round: 3
+    beta: 0.125
+    episodes: 10
+    transitions: 9019
+    success_rate: 1.0
+    learner_share: 0.8769264885242266
+    label_gap:
+    - 0.17864206433296204
+    - 0.0003126497904304415
+    bc_loss_last: -5.671982090547681
+  critic_warmup: 3000
+  critic_loss_last: 5.390617558956146
+hyperparams_file: hyperparams/tesac_demo.yml
+model_kwargs:
+  learning_rate: 0.0001
+  gamma: 0.99
+  buffer_size: 300000
+  tau: 0.005
+  ent_coef: auto_0.01
+  batch_size: 64
+  learning_starts: 1000
+  train_freq: 2
+  gradient_steps: 1
+  prioritized_replay: true
+  target_entropy: -6.0
+  policy_kwargs: '{''features_extractor_class'': <class ''sb3_colregs.nn.extractor.TEFeaturesExtractor''>,
+    ''features_extractor_kwargs'': {''features_dim'': 64, ''encoder'': ''transformer'',
+    ''use_gnn'': True, ''gat_layers'': 2, ''gat_hidden'': 32, ''gat_heads'': 2, ''gat_out'':
+    32, ''gat_edge_values'': False, ''d_model'': 32, ''n_layers'': 1, ''ffn'': 64,
+    ''n_heads'': 2, ''dropout'': 0.0, ''rule_dim'': 8, ''ego_dim'': 16}, ''net_arch'':
+    [64, 64], ''use_sde'': False}'
+  bc_alpha: 1.0
+versions:
+  sb3_colregs: 0.1.0
+  stable_baselines3: 2.9.2
+  torch: 2.13.0+cpu
+  gymnasium: 1.4.0
+  numpy: 2.4.6
+  python: 3.11.7
