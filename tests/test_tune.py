@@ -398,3 +398,35 @@ def test_a_duplicate_enqueued_before_the_retry_is_skipped_and_the_retry_trains()
     states = [(t.number, t.state.name, t.user_attrs.get("skipped")) for t in study.trials]
     assert states == [(0, "COMPLETE", None), (1, "FAIL", None),
                       (2, "PRUNED", "duplicate of trial 3 (the retry of trial 1)"), (3, "COMPLETE", None)]
+
+
+def test_a_trial_killed_between_its_suggestions_keeps_its_whole_point_for_the_retry() -> None:
+    """The CI failure after the first fix: the worker was killed after suggesting alpha only, so the failed trial and
+    Optuna's retry (which copies the params and the system attributes) had partial params; the point must come from
+    the enqueued ``fixed_params``, or a duplicate trains the point and the retry is pruned."""
+    from sb3_colregs.training import optuna_study
+
+    point = {"alpha": 2.0, "beta": 1.0, "gamma": 0.1}
+    dists = {k: optuna.distributions.FloatDistribution(0.0, 10.0) for k in point}
+    study = optuna.create_study(direction="maximize")
+    study.add_trial(optuna.create_trial(state=optuna.trial.TrialState.COMPLETE, value=1.0,
+                                        params={"alpha": 1.0, "beta": 1.0, "gamma": 0.1}, distributions=dists))
+    partial = {"alpha": 2.0}
+    study.add_trial(optuna.create_trial(state=optuna.trial.TrialState.FAIL, params=partial,
+                                        distributions={"alpha": dists["alpha"]},
+                                        system_attrs={"fixed_params": point}))  # trial 1, killed mid-suggestion
+    assert optuna_study._point_key(study.trials[1]) == optuna_study._key(point)
+    study.enqueue_trial(point)  # trial 2: a racing worker's duplicate, popped first
+    study.add_trial(optuna.create_trial(  # trial 3: what RetryHeartbeatStaleTrialCallback adds
+        state=optuna.trial.TrialState.WAITING, params=partial, distributions={"alpha": dists["alpha"]},
+        system_attrs={"failed_trial": 1, "retry_history": [1], "fixed_params": point}))
+    ran = []
+
+    def objective(trial: optuna.Trial) -> float:
+        ran.append((trial.number, {k: trial.suggest_float(k, 0.0, 10.0) for k in point}))
+        return 1.0
+
+    optuna_study._work(study, objective, 2)
+    assert ran == [(3, point)]  # the retry trains, with the killed trial's whole point
+    assert study.trials[2].state == optuna.trial.TrialState.PRUNED and "duplicate" in study.trials[2].user_attrs[
+        "skipped"]

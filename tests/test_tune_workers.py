@@ -138,7 +138,8 @@ def test_three_workers_on_postgres_one_killed_mid_trial(postgres_url, tmp_path):
     failed = [t for t in trials if t.state == TrialState.FAIL]
     assert [t.number for t in failed] == [killed_trial]  # failed by the heartbeat, not by an error of its own
     retries = [t for t in trials if t.system_attrs.get("failed_trial") == killed_trial]
-    assert len(retries) == 1 and retries[0].state == TrialState.COMPLETE  # retried exactly once
+    dump = "\n".join(f"{t.number} {t.state.name} {t.params} {t.user_attrs} {t.system_attrs}" for t in trials)
+    assert len(retries) == 1 and retries[0].state == TrialState.COMPLETE, dump  # retried exactly once
     assert _point(retries[0]) == _point(failed[0])
 
 

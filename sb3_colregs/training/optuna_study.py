@@ -157,11 +157,8 @@ def _enqueue_missing(study: Any, plan: Sequence[Mapping[str, float]]) -> None:
     from optuna.trial import TrialState
 
     trials = study.get_trials(deepcopy=False)
-    have = {_key(t.params) for t in trials
-            if t.params and (t.state in (TrialState.WAITING, TrialState.RUNNING) or _counted(t)
-                             or _retry_pending(t, trials))}
-    have |= {_key(t.system_attrs.get("fixed_params", {})) for t in study.get_trials(deepcopy=False, states=(
-        TrialState.WAITING,))}
+    have = {_point_key(t) for t in trials
+            if t.state in (TrialState.WAITING, TrialState.RUNNING) or _counted(t) or _retry_pending(t, trials)}
     for point in plan:
         if _key(point) not in have:
             study.enqueue_trial(dict(point))
@@ -267,9 +264,11 @@ def _skip_reason(study: Any, trial: Any, trials: int) -> str | None:
 
 
 def _point_key(trial: Any) -> tuple[tuple[str, float], ...] | None:
-    """The weights a trial trains with: its suggested params, or before the objective has suggested them, the
-    enqueued ``fixed_params``; None for a TPE trial that has not sampled yet (it cannot duplicate a grid point)."""
-    params = trial.params or trial.system_attrs.get("fixed_params")
+    """The weights a trial trains with: its enqueued ``fixed_params`` (the whole point, also for a trial killed
+    after suggesting only some of them, and for its retry, which Optuna gives the killed trial's system attributes
+    and partial params), else its suggested params; None for a TPE trial that has not sampled yet (it cannot
+    duplicate a grid point)."""
+    params = trial.system_attrs.get("fixed_params") or trial.params
     return _key(params) if params else None
 
 
