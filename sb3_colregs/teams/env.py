@@ -178,8 +178,11 @@ class ColregsTeamEnv(ParallelEnv):
     ## Description
 
     Two teams of ships (``"blue"``: defenders / escorts / pursuers; ``"red"``: attackers / evaders) in one world
-    with neutral vessels on straight tracks (and, in the escort task, the escorted ship on its route); layouts come
-    from :func:`~sb3_colregs.teams.tasks.generate_layout` with the reset seed. The PettingZoo agents are the ships
+    with neutral vessels (and, in the escort task, the escorted ship on its route); layouts come from
+    :func:`~sb3_colregs.teams.tasks.generate_layout` with the reset seed. The neutrals hold course by default;
+    ``neutral_behaviours`` (a :class:`~sb3_colregs.teams.tasks.TaskParams` field, e.g. ``{"give_way": 0.5,
+    "erratic": 0.25}``) mixes in the single-ship traffic behaviours: a ``give_way`` neutral keeps the COLREGs
+    towards every other vessel, team ships included. The PettingZoo agents are the ships
     of the *learning team* (``learning_team``); the other team is driven inside the env by the *opponent*, a
     heuristic of :mod:`sb3_colregs.teams.heuristics` by name or any :class:`~sb3_colregs.teams.view.TeamPolicy`
     (:meth:`set_opponent`, or ``reset(options={"opponent": ...})``). Every ship is a Viknes 830 by default;
@@ -354,7 +357,10 @@ class ColregsTeamEnv(ParallelEnv):
             layout = generate_layout(self.params, self._rng)
         cfg = self.config
         rng = self._rng
-        world = World(layout.spec, rng, cfg.world, controlled=layout.team_rows)
+        # A give-way neutral keeps the rules towards every vessel (team ships, escorted ship, other neutrals), not
+        # only towards row 0 as in the single-ship world.
+        world = World(layout.spec, rng, cfg.world, controlled=layout.team_rows,
+                      give_way_to=tuple(range(layout.n_vessels)))
         self.world, self.layout = world, layout
         self.time_limit = float(layout.spec.time_limit or cfg.time_limit)
         n_team = layout.n_blue + layout.n_red
@@ -489,7 +495,7 @@ class ColregsTeamEnv(ParallelEnv):
             escorted_velocity=None if esc is None else vel[esc].copy(),
             escorted_goal=None if layout.escorted_goal is None else layout.escorted_goal.copy(),
             escape_centre=None if layout.escape_centre is None else layout.escape_centre.copy(),
-            escape_radius=layout.escape_radius, observations=obs,
+            escape_radius=layout.escape_radius, observations=obs, chart=world.chart,
         )
 
     def outcome(self, side: str | None = None) -> str | None:

@@ -10,7 +10,10 @@ Each ship's command is a heading and a speed; :func:`steer` turns them into an a
 :class:`~sb3_colregs.navigation.steering.HeadingController` and, first, a small safety layer towards neutral
 vessels: while some neutral's predicted CPA along the intended velocity is closer than ``avoid_distance`` within
 ``avoid_horizon`` (and it is inside 1.5 km), the heading command turns ``avoid_turn`` to starboard (Rules 8, 16: a
-starboard alteration in good time). Ships out of play get rudder 0 and speed command U_min.
+starboard alteration in good time), then a clearance layer (:mod:`sb3_colregs.teams.avoidance`) that bends the
+heading only as far as needed to keep the look-ahead clear of the chart's land and the ship clear of its teammates
+(who yield by index), so that what a heuristic is for is unchanged in open water. Ships out of play get rudder 0
+and speed command U_min.
 
 Blue (the capturing side: defenders, escorts, pursuers):
 
@@ -54,6 +57,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from sb3_colregs.navigation.steering import HeadingController
+from sb3_colregs.teams.avoidance import Clearance, clear_heading
 from sb3_colregs.teams.view import TeamView
 from sb3_colregs.units import wrap_to_pi
 
@@ -143,8 +147,13 @@ def _avoid(view: TeamView, i: int, heading: float, speed: float, distance: float
     return heading
 
 
+#: The default clearance layer of :func:`steer` (land and teammates on).
+CLEARANCE = Clearance()
+
+
 def steer(view: TeamView, i: int, heading: float, speed: float, *, avoid: bool = True,
-          avoid_distance: float = 250.0, avoid_horizon: float = 90.0, avoid_turn: float = math.radians(45.0)
+          avoid_distance: float = 250.0, avoid_horizon: float = 90.0, avoid_turn: float = math.radians(45.0),
+          clearance: Clearance | None = CLEARANCE, planned: dict[int, tuple[float, float]] | None = None
           ) -> np.ndarray:
     """The action of ship ``i`` of ``view`` for a heading and a speed command (module docstring).
 
@@ -156,6 +165,10 @@ def steer(view: TeamView, i: int, heading: float, speed: float, *, avoid: bool =
     :param avoid_distance: m, see the module docstring.
     :param avoid_horizon: s.
     :param avoid_turn: rad to starboard.
+    :param clearance: the land / teammate clearance layer (:class:`~sb3_colregs.teams.avoidance.Clearance`),
+        None for none.
+    :param planned: the (heading, speed) commands already given to teammates this step, by index; the final
+        command of ship ``i`` is added to it (so that ships steered in index order see each other's intent).
     :return: (2,) float32 action in [-1, 1].
     """
     p = view.params[i]
@@ -163,6 +176,10 @@ def steer(view: TeamView, i: int, heading: float, speed: float, *, avoid: bool =
     speed = float(np.clip(speed, p.U_min, top))
     if avoid:
         heading = _avoid(view, i, heading, speed, avoid_distance, avoid_horizon, avoid_turn)
+    if clearance is not None and (clearance.land or clearance.teammates):
+        heading = clear_heading(view, i, heading, speed, clearance, planned)
+    if planned is not None:
+        planned[i] = (heading, speed)
     rudder = float(HeadingController(p).rudder(heading, float(view.heading[i]), float(view.yaw_rate[i]),
                                                max(float(view.water_speed[i]), 0.1)))
     span = top - p.U_min
@@ -197,6 +214,8 @@ class Heuristic:
     """Base of the heuristics: loops over the active ships of the view and steers each one.
 
     :param avoid_neutrals: apply :func:`steer`'s neutral safety layer.
+    :param avoid_land: keep the ships' look-ahead clear of land (:mod:`~sb3_colregs.teams.avoidance`).
+    :param avoid_teammates: keep the ships clear of each other.
     """
 
     name: ClassVar[str] = ""
@@ -205,6 +224,14 @@ class Heuristic:
     needs_observations: ClassVar[bool] = False
 
     avoid_neutrals: bool = True
+    avoid_land: bool = True
+    avoid_teammates: bool = True
+
+    def clearance(self) -> Clearance:
+        """The clearance layer of this heuristic's :func:`steer` calls."""
+        if self.avoid_land and self.avoid_teammates:
+            return CLEARANCE
+        return Clearance(land=self.avoid_land, teammates=self.avoid_teammates)
 
     def check(self, view: TeamView) -> None:
         """Raise a ``ValueError`` when this heuristic does not play ``view``'s side or task."""
@@ -219,13 +246,16 @@ class Heuristic:
     def act(self, view: TeamView, rng: np.random.Generator) -> dict[str, np.ndarray]:
         """One action per agent of ``view`` (module docstring)."""
         commands = self.commands(view, rng)
+        clearance = self.clearance()
+        planned: dict[int, tuple[float, float]] = {}
         out: dict[str, np.ndarray] = {}
         for i, agent in enumerate(view.agents):
             if not view.active[i] or commands[i] is None:
                 out[agent] = np.array([0.0, -1.0], dtype=np.float32)
             else:
                 heading, speed = commands[i]
-                out[agent] = steer(view, i, heading, speed, avoid=self.avoid_neutrals)
+                out[agent] = steer(view, i, heading, speed, avoid=self.avoid_neutrals, clearance=clearance,
+                                   planned=planned)
         return out
 
     def commands(self, view: TeamView, rng: np.random.Generator) -> list[tuple[float, float] | None]:

@@ -15,11 +15,19 @@ default) and ``"red"`` (the attacking or evading side), plus neutral traffic tha
 
 The default sizes are the paper's (Chen et al. 2025, Sec. 4.1: escort 4 v 3, area defense 5 v 5, pursuit–evasion
 N v M; we pick 3 v 2). The area is a square of ``area_size`` metres (6 km by default, small enough that the
-tests' episodes are short) with the action at its centre. Neutral vessels (default 2) cross it on straight
-``constant`` tracks through the middle (the scenario generators' traffic behaviour), never closer than
-``neutral_clearance`` to a team ship's start or, in the escort task, to the escorted ship at the same time.
-Optional random islands (:func:`~sb3_colregs.scenarios.random_islands`) keep clear of every start, the zone, the
-routes and the neutral tracks.
+tests' episodes are short) with the action at its centre. Neutral vessels (default 2) cross it on tracks through
+the middle, never closer than ``neutral_clearance`` to a team ship's start or, in the escort task, to the escorted
+ship at the same time. By default they hold course (``constant``, the scenario generators' traffic behaviour);
+``neutral_behaviours`` gives shares of the other traffic behaviours with the semantics of the ``dynamic``
+generator's fractions: each neutral is independently ``give_way`` (COLREGs-following towards every other vessel:
+team ships, the escorted ship and the other neutrals), ``waypoints`` (a route that turns 30°–90° to either side
+near the middle) or ``erratic`` with its share, else ``constant``, drawn with
+:func:`~sb3_colregs.scenarios._common.draw_behaviours` from the layout's generator right before the neutrals are
+placed (the team starts of a seed do not depend on the mix; without a mix nothing is drawn, so the layouts are
+those drawn before the option existed). The clearance promise holds for the planned track: the straight one of a
+``constant``, ``give_way`` or ``erratic`` neutral, the route of a ``waypoints`` one; the reactions of the give-way
+and erratic behaviours are not planned. Optional random islands (:func:`~sb3_colregs.scenarios.random_islands`)
+keep clear of every start, the zone, the routes and the neutrals' planned tracks.
 
 Fleet rows of the :class:`~sb3_colregs.world.world.World` built from a layout: blue ships first (row 0 is blue 0,
 the world's "own ship"), then red, then the escorted ship, then the neutrals; every blue and red row is controlled.
@@ -30,16 +38,18 @@ escape circle for evaders.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
 from sb3_colregs.scenarios import GenerationError, random_islands
+from sb3_colregs.scenarios._common import check_fraction, draw_behaviours
 from sb3_colregs.scenarios.generators import min_track_separation
 from sb3_colregs.units import check_nonnegative, check_positive, wrap_to_pi
-from sb3_colregs.world.spec import IslandSpec, OwnShipSpec, ScenarioSpec, TargetSpec
+from sb3_colregs.world.spec import BEHAVIOURS, IslandSpec, OwnShipSpec, ScenarioSpec, TargetSpec
 from sb3_colregs.world.vessel import get_vessel_class
 
 __all__ = ["SIDES", "TASKS", "TaskParams", "TeamLayout", "generate_layout", "layout_from_ships", "role_names"]
@@ -66,6 +76,9 @@ DEFAULT_SIZES: dict[str, tuple[int, int]] = {"area_defense": (5, 5), "escort": (
 DEFAULT_SPEEDS: dict[str, tuple[float, float]] = {"area_defense": (8.0, 6.0), "escort": (8.0, 7.0),
                                                    "pursuit_evasion": (8.0, 6.0)}
 _MAX_TRIES = 200
+#: The behaviours ``neutral_behaviours`` gives shares of, in the order of the draw (the ``dynamic`` generator's:
+#: a uniform u below the first share gives ``give_way``, and so on; the rest is ``constant``).
+NEUTRAL_KINDS: tuple[str, ...] = ("give_way", "waypoints", "erratic")
 
 
 def check_task(task: str) -> str:
@@ -87,6 +100,19 @@ def _unit(theta: float) -> np.ndarray:
 
 def _bearing(a: np.ndarray, b: np.ndarray) -> float:
     return math.atan2(float(b[1] - a[1]), float(b[0] - a[0]))
+
+
+def _check_shares(shares: object) -> dict[str, float]:
+    """``neutral_behaviours`` checked, as a dict of the non-constant kinds in a fixed order (the draw's order)."""
+    if not isinstance(shares, dict):
+        raise ValueError(f"neutral_behaviours: must be a dict behaviour -> share, got {type(shares).__name__}")
+    unknown = sorted(str(k) for k in shares if k not in BEHAVIOURS)
+    if unknown:
+        raise ValueError(f"neutral_behaviours: unknown behaviour(s) {unknown}; known: {list(BEHAVIOURS)}")
+    checked = {k: check_fraction(f"neutral_behaviours[{k!r}]", v) for k, v in shares.items()}
+    if sum(checked.values()) > 1.0 + 1e-12:
+        raise ValueError(f"neutral_behaviours: shares must sum to at most 1, got {sum(checked.values()):g}")
+    return {k: checked[k] for k in NEUTRAL_KINDS if k in checked}
 
 
 @dataclass(frozen=True)
@@ -116,6 +142,9 @@ class TaskParams:
     :param neutral_speed: (min, max) speed of the neutral vessels, m/s.
     :param neutral_clearance: least distance of a neutral track from a team start (and the escorted route), m.
     :param vessel_class: vessel class of every ship.
+    :param neutral_behaviours: share of each traffic behaviour among the neutrals (``"give_way"``,
+        ``"waypoints"``, ``"erratic"``; ``"constant"`` may be named too, it is the rest), each in [0, 1],
+        summing to at most 1 (module docstring); default none: every neutral holds course.
     """
 
     task: str
@@ -140,9 +169,11 @@ class TaskParams:
     neutral_speed: tuple[float, float] = (3.0, 5.0)
     neutral_clearance: float = 400.0
     vessel_class: str = "viknes830"
+    neutral_behaviours: dict[str, float] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         check_task(self.task)
+        object.__setattr__(self, "neutral_behaviours", _check_shares(self.neutral_behaviours))
         for name, low in (("n_blue", 1), ("n_red", 1), ("n_neutrals", 0), ("n_islands", 0)):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < low:
@@ -458,32 +489,78 @@ def _pursuit_evasion(p: TaskParams, rng: np.random.Generator) -> TeamLayout:
 
 def _neutrals(p: TaskParams, rng: np.random.Generator, starts: list[np.ndarray],
               avoid_route: tuple[np.ndarray, np.ndarray] | None, horizon: float) -> list[TargetSpec]:
-    """Neutral vessels on straight tracks through the middle of the area (module docstring)."""
+    """Neutral vessels on tracks through the middle of the area (module docstring)."""
+    kinds = draw_behaviours(rng, p.n_neutrals, p.neutral_behaviours)
     out: list[TargetSpec] = []
     half = 0.5 * p.area_size
-    for k in range(p.n_neutrals):
+    for k, kind in enumerate(kinds):
         for _ in range(_MAX_TRIES):
             theta = float(rng.uniform(-math.pi, math.pi))
             pos = p.centre + (half - 300.0) * _unit(theta)
             aim = p.centre + rng.uniform(-0.25, 0.25, 2) * half
             course = _bearing(pos, aim)
             speed = float(rng.uniform(*p.neutral_speed))
-            track = [pos + t * speed * _unit(course) for t in np.linspace(0.0, horizon, 25)]
-            if min(_point_segment(s, track[0], track[-1]) for s in starts) < p.neutral_clearance:
+            waypoints = None
+            if kind == "waypoints":
+                waypoints = _route(p, rng, pos, aim, course)
+                if waypoints is None:
+                    continue
+            legs = _legs(pos, course, speed, horizon, waypoints)
+            if min(_point_segment(s, a, b) for s in starts for a, b, _, _, _ in legs) < p.neutral_clearance:
                 continue
             if avoid_route is not None:
                 a, b = avoid_route
                 esc_course = _bearing(a, b)
+                esc_velocity = p.escorted_speed * _unit(esc_course)
                 # In time, not in space: the escorted ship's route crosses the middle like every neutral track.
-                sep = min_track_separation(a[None, :], np.array([esc_course]), np.array([p.escorted_speed]), pos,
-                                           course, speed, horizon)
+                sep = min(min_track_separation((a + t0 * esc_velocity)[None, :], np.array([esc_course]),
+                                               np.array([p.escorted_speed]), start, leg_course, speed, duration)
+                          for start, _, t0, duration, leg_course in legs)
                 if sep < p.neutral_clearance:
                     continue
             out.append(TargetSpec(name=f"neutral{k}", vessel_class=p.vessel_class, north=float(pos[0]),
-                                  east=float(pos[1]), course=course, speed=speed))
+                                  east=float(pos[1]), course=course, speed=speed, behaviour=kind,
+                                  waypoints=None if waypoints is None else [(float(w[0]), float(w[1]))
+                                                                            for w in waypoints]))
             break
         else:
             raise GenerationError(f"could not place neutral {k} clear of the team starts")
+    return out
+
+
+def _route(p: TaskParams, rng: np.random.Generator, pos: np.ndarray, aim: np.ndarray, course: float
+           ) -> np.ndarray | None:
+    """(2, 2) waypoints of a ``waypoints`` neutral: on towards ``aim`` for 60–100 % of the way, a turn of 30°–90°
+    to either side, a second leg of 15–30 % of the area's side; None when a waypoint is within 300 m of the
+    edge (the caller draws again)."""
+    first = float(np.hypot(*(aim - pos))) * float(rng.uniform(0.6, 1.0))
+    turn = (1.0 if rng.random() < 0.5 else -1.0) * float(rng.uniform(math.radians(30.0), math.radians(90.0)))
+    second = p.area_size * float(rng.uniform(0.15, 0.3))
+    w1 = pos + first * _unit(course)
+    w2 = w1 + second * _unit(course + turn)
+    wps = np.array([w1, w2])
+    inside = (wps >= 300.0) & (wps <= p.area_size - 300.0)
+    return wps if bool(inside.all()) else None
+
+
+Leg = tuple[np.ndarray, np.ndarray, float, float, float]  # start, end, start time (s), duration (s), course
+
+
+def _legs(pos: np.ndarray, course: float, speed: float, horizon: float, waypoints: np.ndarray | None) -> list[Leg]:
+    """The planned track over ``horizon`` as legs: the straight track, or the route through ``waypoints`` and on
+    along its last leg."""
+    if waypoints is None or speed <= 0.0:
+        return [(pos, pos + horizon * speed * _unit(course), 0.0, horizon, course)]
+    points = [pos, *waypoints]
+    out: list[Leg] = []
+    t = 0.0
+    for a, b in itertools.pairwise(points):
+        duration = float(np.hypot(*(b - a))) / speed
+        out.append((a, b, t, duration, _bearing(a, b)))
+        t += duration
+    rest = max(horizon - t, 0.0)
+    last = _bearing(points[-2], points[-1])
+    out.append((points[-1], points[-1] + rest * speed * _unit(last), t, rest, last))
     return out
 
 
@@ -508,10 +585,18 @@ def _finish(p: TaskParams, rng: np.random.Generator, blue: list[Ship], red: list
         discs = [((float(s[0]), float(s[1])), 250.0) for s in starts] + [((float(c[0]), float(c[1])), r)
                                                                          for c, r in keep]
         for t in neutrals:
-            v = _unit(t.course)
-            for s in np.linspace(0.0, 2.0 * p.area_size, 30):
-                q = np.array(t.position) + s * v
-                discs.append(((float(q[0]), float(q[1])), 250.0))
+            if t.waypoints is None:
+                v = _unit(t.course)
+                for s in np.linspace(0.0, 2.0 * p.area_size, 30):
+                    q = np.array(t.position) + s * v
+                    discs.append(((float(q[0]), float(q[1])), 250.0))
+                continue
+            # A route: discs at most 200 m apart along its legs (as dense as the straight track's).
+            reach = 2.0 * p.area_size / t.speed if t.speed > 0.0 else 0.0
+            for a, b, *_ in _legs(np.array(t.position), t.course, t.speed, reach, np.array(t.waypoints)):
+                n = max(2, math.ceil(float(np.hypot(*(b - a))) / 200.0) + 1)
+                for q in np.linspace(a, b, n):
+                    discs.append(((float(q[0]), float(q[1])), 250.0))
         polys = random_islands(rng, area, p.n_islands, radius_range=(150.0, 350.0), keep_clear=discs)
         islands = [IslandSpec(vertices=[(float(x), float(y)) for x, y in poly.exterior.coords[:-1]])
                    for poly in polys]

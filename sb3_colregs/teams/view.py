@@ -27,6 +27,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
+from sb3_colregs.world.chart import Chart
 from sb3_colregs.world.vessel import VesselParams
 
 __all__ = ["TeamPolicy", "TeamView"]
@@ -65,6 +66,7 @@ class TeamView:
     :param escape_centre: pursuit–evasion: (2,) the arena centre.
     :param escape_radius: pursuit–evasion: the escape distance, m.
     :param observations: graph-window observations per agent (only for a policy with ``needs_observations``).
+    :param chart: the world's chart (land; shared, not a copy: read it only), None where there is none.
     """
 
     task: str
@@ -96,6 +98,7 @@ class TeamView:
     escape_centre: np.ndarray | None = None
     escape_radius: float | None = None
     observations: Mapping[str, dict[str, np.ndarray]] | None = None
+    chart: Chart | None = None
 
     @property
     def n(self) -> int:

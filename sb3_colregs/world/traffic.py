@@ -23,6 +23,11 @@ Behaviours (vectorised over the targets of each kind):
   starboard bow: then it turns to port, away from her (Rule 13 leaves the side open, and a starboard turn
   would cut across the bow of the ship being overtaken). While the latched role is a stand-on role
   (Rule 17) it holds the course it had at latching and its speed, even where its route would turn.
+  With ``give_way_to`` (several vessels, e.g. the ships of the team tasks and the other targets) the target
+  latches one role per vessel and the rules combine: it alters (by the same ``turn``, from its base course)
+  as soon as any of them latches a give-way role and keeps the alteration until *every* vessel it gave way to
+  is past and clear; otherwise it stands on while any vessel latches a stand-on role (a give-way duty towards
+  one vessel overrides a stand-on role towards another, Rule 17(a) yields to Rules 15 and 16).
 - ``"erratic"``: course and speed set-points change at random times (exponential intervals of mean
   ``mean_interval``) by uniform amounts (at most ±``course_change`` and ±``speed_change`` about the
   base speed), and the commanded values move towards them at bounded rates (``turn_rate``,
@@ -212,6 +217,8 @@ class Traffic:
     :param rows: the fleet rows of the m targets, increasing, all >= 1 (row 0 is the own ship, which
         the give-way behaviour keeps giving way to); default rows 1..m of a fleet of exactly m + 1
         vessels. Other rows of the fleet (vessels driven from outside) are only read.
+    :param give_way_to: fleet rows the ``give_way`` targets apply the rules towards (each target skips its
+        own row; module docstring); default None: the own ship (row 0) only, the single-ship behaviour.
     """
 
     def __init__(
@@ -220,6 +227,7 @@ class Traffic:
         rng: np.random.Generator,
         colregs_config: ColregsConfig | None = None,
         rows: Sequence[int] | None = None,
+        give_way_to: Sequence[int] | None = None,
     ) -> None:
         specs = tuple(specs)
         if not all(isinstance(s, BehaviourSpec) for s in specs):
@@ -244,6 +252,13 @@ class Traffic:
         self._sel: slice | np.ndarray = (
             slice(int(self.rows[0]), int(self.rows[0]) + self.m) if contiguous else self.rows
         )
+        self._give_way_to: np.ndarray | None = None
+        if give_way_to is not None:
+            g = list(give_way_to)
+            if not g or not all(isinstance(i, (int, np.integer)) and not isinstance(i, bool) and i >= 0 for i in g) \
+                    or len(set(g)) != len(g):
+                raise ValueError(f"give_way_to must be unique integer fleet rows >= 0, got {give_way_to!r}")
+            self._give_way_to = np.array(sorted(g), dtype=np.intp)
         self.rng = rng
         self.colregs_config = colregs_config or ColregsConfig()
         kinds = np.array([s.kind for s in specs], dtype=object)
@@ -257,6 +272,9 @@ class Traffic:
             raise ValueError(f"fleet must have 1 + {self.m} rows (own ship + targets), got {fleet.n}")
         if self.m and fleet.n <= int(self.rows[-1]):
             raise ValueError(f"fleet must have more than {int(self.rows[-1])} rows (Traffic rows), got {fleet.n}")
+        if self._give_way_to is not None and fleet.n <= int(self._give_way_to[-1]):
+            raise ValueError(f"fleet must have more than {int(self._give_way_to[-1])} rows (give_way_to), got "
+                             f"{fleet.n}")
         rows = self.rows
         cog = self._course(fleet)[self._sel]
         speed = fleet.speed[rows].copy()
@@ -281,9 +299,21 @@ class Traffic:
         gw = self._idx["give_way"]
         cfg = self.colregs_config
         own_length = np.array([fleet.params[0].length])
-        # One latch per give-way target, from its own point of view (it is the "own" ship, row 0 its target).
-        self._trackers = [RoleTracker(1, cfg, own_length=params[i].length, ts_length=own_length) for i in gw]
-        #: (g,) int8 latched Encounter code of each give-way target towards the own ship.
+        if self._give_way_to is None:
+            # One latch per give-way target, from its own point of view (it is the "own" ship, row 0 its target).
+            self._trackers = [RoleTracker(1, cfg, own_length=params[i].length, ts_length=own_length) for i in gw]
+        else:
+            #: per give-way target, the fleet rows it applies the rules towards (give_way_to less its own row)
+            self.towards = [self._give_way_to[self._give_way_to != self.rows[i]] for i in gw]
+            lengths = np.array([p.length for p in fleet.params])
+            self._trackers = [RoleTracker(len(t), cfg, own_length=params[i].length, ts_length=lengths[t])
+                              for i, t in zip(gw, self.towards)]
+            #: per give-way target, (k,) int8 latched role towards each vessel of ``towards``
+            self.pair_roles = [np.zeros(len(t), dtype=np.int8) for t in self.towards]
+            # per give-way target, (k,) bool: the vessels whose give-way role keeps the alteration going
+            self._gave_way = [np.zeros(len(t), dtype=bool) for t in self.towards]
+        #: (g,) int8 latched Encounter code of each give-way target towards the own ship (with ``give_way_to``: the
+        #: role that governs it, a give-way role if it has one, else a stand-on role; all in ``pair_roles``).
         self.roles = np.zeros(gw.size, dtype=np.int8)
         #: (g,) bool, True while the target is altering course for the own ship.
         self.avoiding = np.zeros(gw.size, dtype=bool)
@@ -365,6 +395,8 @@ class Traffic:
             sel, route = rt
             local = np.searchsorted(gw, sel)
             base[local] = route.course(pos[self.rows[sel]], base[local])
+        if self._give_way_to is not None:
+            return self._give_way_many(fleet, pos, cog, base)
         gw_rows = self.rows[gw]
         rel = pos[0] - pos[gw_rows]  # OS relative to each target
         rng_ = np.hypot(rel[:, 0], rel[:, 1])
@@ -391,12 +423,46 @@ class Traffic:
         standing = is_stand_on(self.roles) & ~self.avoiding
         return np.where(self.avoiding, self.avoid_course, np.where(standing, self.hold_course, base))
 
+    def _give_way_many(self, fleet: VesselBatch, pos: np.ndarray, cog: np.ndarray, base: np.ndarray) -> np.ndarray:
+        """Courses of the give-way targets towards several vessels (``give_way_to``; module docstring)."""
+        gw_rows = self.rows[self._idx["give_way"]]
+        sog, vn, ve = fleet.sog, fleet.vel_north, fleet.vel_east
+        standing = np.zeros(gw_rows.size, dtype=bool)
+        for j, row in enumerate(gw_rows.tolist()):
+            t = self.towards[j]
+            if not t.size:
+                continue
+            rel = pos[t] - pos[row]  # the other vessels relative to this target
+            rng_ = np.hypot(rel[:, 0], rel[:, 1])
+            far = bool(np.all(rng_ > self._r_skip))
+            if not (far and self._far[j]):  # the single-ship skip, for all of them at once
+                roles = self._trackers[j].update(pos[row], cog[row], sog[row], pos[t], cog[t], sog[t])
+                for k in np.flatnonzero((roles != self.pair_roles[j]) & (roles != Encounter.NONE)):
+                    if is_give_way(int(roles[k])):
+                        self._gave_way[j][k] = True
+                        self.avoid_course[j] = float(wrap_to_pi(
+                            base[j] + self._turn_side(row, int(roles[k]), pos, cog, int(t[k])) * self._turn[j]))
+                    else:
+                        self.hold_course[j] = base[j]
+                self.pair_roles[j] = roles
+            self._far[j] = far
+            closing = rel[:, 0] * (vn[t] - vn[row]) + rel[:, 1] * (ve[t] - ve[row]) < 0.0
+            self._gave_way[j] &= (self.pair_roles[j] != Encounter.NONE) | closing | (rng_ <= self._clear[j])
+            self.avoiding[j] = bool(self._gave_way[j].any())
+            pr = self.pair_roles[j]
+            duty = pr[is_give_way(pr)]
+            stand = pr[is_stand_on(pr)]
+            self.roles[j] = duty[0] if duty.size else (stand[0] if stand.size else Encounter.NONE)
+            standing[j] = bool(stand.size) and not self.avoiding[j]
+        return np.where(self.avoiding, self.avoid_course, np.where(standing, self.hold_course, base))
+
     @staticmethod
-    def _turn_side(row: int, role: int, pos: np.ndarray, cog: np.ndarray) -> float:
-        """+1 (starboard) or −1 (port): the direction of the alteration of the give-way target at fleet ``row``."""
+    def _turn_side(row: int, role: int, pos: np.ndarray, cog: np.ndarray, other: int = 0) -> float:
+        """+1 (starboard) or −1 (port): the direction of the alteration of the give-way target at fleet ``row``
+        towards the vessel at fleet row ``other``."""
         if role != Encounter.OVERTAKING_GIVE_WAY:
             return 1.0  # Rules 14 and 15: alter to starboard
-        d = pos[0] - pos[row]
+        d = pos[other] - pos[row]
         beta = wrap_to_pi(math.atan2(d[1], d[0]) - cog[row])  # bearing of the OS from the target's bow
         return -1.0 if beta > 0.0 else 1.0  # away from the ship being overtaken
 

@@ -226,6 +226,8 @@ class World:
     :param config: world options.
     :param controlled: fleet rows driven by external commands: increasing, unique, starting with 0
         (the own ship), each < n; the targets among them ignore their behaviour in ``spec``.
+    :param give_way_to: fleet rows the ``give_way`` targets apply the rules towards (``Traffic``'s
+        ``give_way_to``; e.g. every vessel in the team tasks); default None: the own ship only.
     """
 
     def __init__(
@@ -234,6 +236,7 @@ class World:
         rng: np.random.Generator,
         config: WorldConfig | None = None,
         controlled: Sequence[int] = (0,),
+        give_way_to: Sequence[int] | None = None,
     ) -> None:
         if not isinstance(spec, ScenarioSpec):
             raise ValueError(f"spec: must be a ScenarioSpec, got {type(spec).__name__}")
@@ -265,7 +268,11 @@ class World:
             uniform=spec.current.uniform,
             vortices=list(spec.current.vortices),
         )
-        self.traffic = _make_traffic(spec, rng, cfg.colregs, auto if self._multi else None) if auto else None
+        if give_way_to is not None and not all(isinstance(r, (int, np.integer)) and 0 <= r < self.n
+                                               for r in give_way_to):
+            raise ValueError(f"give_way_to: must be fleet rows in [0, {self.n}), got {give_way_to!r}")
+        self.traffic = _make_traffic(spec, rng, cfg.colregs, auto if self._multi else None, give_way_to) \
+            if auto else None
         self.autopilot = _make_autopilot([self.params[r] for r in auto]) if auto else None
         # Slice 1..n with one controlled ship (views: exactly today's indexing), row indices otherwise.
         self._auto_rows: slice | np.ndarray = np.array(auto, dtype=np.intp) if self._multi else slice(1, self.n)
@@ -738,12 +745,14 @@ def _swept(an: np.ndarray, ae: np.ndarray, pn: np.ndarray, pe: np.ndarray) -> np
 
 
 def _make_traffic(
-    spec: ScenarioSpec, rng: np.random.Generator, colregs_config: ColregsConfig, rows: list[int] | None = None
+    spec: ScenarioSpec, rng: np.random.Generator, colregs_config: ColregsConfig, rows: list[int] | None = None,
+    give_way_to: Sequence[int] | None = None,
 ) -> Traffic:
     """The traffic of the targets at fleet ``rows`` (default: all targets, rows 1..m)."""
     if rows is None:
-        return Traffic([t.behaviour_spec() for t in spec.targets], rng, colregs_config)
-    return Traffic([spec.targets[r - 1].behaviour_spec() for r in rows], rng, colregs_config, rows=rows)
+        return Traffic([t.behaviour_spec() for t in spec.targets], rng, colregs_config, give_way_to=give_way_to)
+    return Traffic([spec.targets[r - 1].behaviour_spec() for r in rows], rng, colregs_config, rows=rows,
+                   give_way_to=give_way_to)
 
 
 def _make_autopilot(params: list[Any]) -> HeadingAutopilot:
