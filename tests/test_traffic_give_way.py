@@ -180,3 +180,41 @@ def test_far_targets_skip_the_tracker_without_changing_anything() -> None:
     _drive(b, 1200, 1)
     np.testing.assert_array_equal(a.trajectory().position, b.trajectory().position)
     np.testing.assert_array_equal(a.traffic.roles, b.traffic.roles)
+
+
+def test_give_way_to_the_own_ship_alone_reproduces_the_single_ship_rules_bit_for_bit() -> None:
+    """The rules towards several vessels (``give_way_to``) reduce to the single-ship ones with one vessel: the
+    single-ship implementation is the oracle."""
+    spec = _scenario()
+    a, b = World(spec, np.random.default_rng(5)), World(spec, np.random.default_rng(5), give_way_to=[0])
+    altered = False
+    for k in range(1500):
+        _drive(a, 1, k)
+        _drive(b, 1, k)
+        np.testing.assert_array_equal(a.traffic.roles, b.traffic.roles)
+        np.testing.assert_array_equal(a.traffic.avoiding, b.traffic.avoiding)
+        np.testing.assert_array_equal(b.traffic.roles, [p[0] for p in b.traffic.pair_roles])
+        altered |= bool(b.traffic.avoiding.any())
+    assert altered  # the comparison covers give-way alterations, not only straight running
+    np.testing.assert_array_equal(a.trajectory().position, b.trajectory().position)
+
+
+def test_far_vessels_skip_the_trackers_of_the_many_vessel_rules_without_changing_anything() -> None:
+    spec = _scenario()
+    rows = list(range(1 + len(spec.targets)))
+    a = World(spec, np.random.default_rng(3), give_way_to=rows)
+    b = World(spec, np.random.default_rng(3), give_way_to=rows)
+    _drive(a, 1)
+    _drive(b, 1)
+    b.traffic._r_skip = math.inf  # never skip
+    _drive(a, 1200, 1)
+    _drive(b, 1200, 1)
+    np.testing.assert_array_equal(a.trajectory().position, b.trajectory().position)
+    np.testing.assert_array_equal(a.traffic.roles, b.traffic.roles)
+
+
+def test_give_way_to_rejects_bad_rows() -> None:
+    with pytest.raises(ValueError, match="give_way_to"):
+        World(_scenario(), np.random.default_rng(0), give_way_to=[0, 9])
+    with pytest.raises(ValueError, match="give_way_to"):
+        Traffic([BehaviourSpec("give_way")], np.random.default_rng(0), give_way_to=[0, 0])

@@ -7,16 +7,19 @@ commanded heading first and then headings ``step`` apart on alternate sides (sta
 deviation), ±180° at most. Each heading is judged by the path the ship would sail turning onto it: a rollout of
 the :class:`~sb3_colregs.navigation.steering.HeadingController` cascade on the ship's first-order Nomoto model
 (heading loop, turn-rate cap, rate lag, from the present heading and yaw rate) and of its first-order speed
-response towards the speed command, 1 s steps. A turn that sweeps the bow across a teammate or a coast is thus
-seen as such, which a test of the final heading alone misses. The first heading whose path is
+response towards the speed command, in steps of :data:`ROLLOUT_STEP`. A turn that sweeps the bow across a
+teammate or a coast is thus seen as such, which a test of the final heading alone misses. The first heading
+whose path is
 
 - *clear of land*: the path over ``land_lookahead / speed`` seconds keeps at least ``land_clearance`` from land
   (a ship already closer than that: does not get closer than it is now, so it may run along the coast or away);
-- *clear of teammates*: with every active teammate on its present ground velocity, the path keeps at least
-  ``team_distance`` from each over ``team_horizon``. Teammates take turns by index: a ship keeps clear of the
-  lower-indexed ones over the whole horizon and of the higher-indexed ones (which keep clear of it) only over
-  ``last_resort`` of it. One side yielding avoids the reciprocal "dance" of two ships that both turn; the short
-  look-ahead towards the others covers a yielding ship that cannot get out of the way;
+- *clear of teammates*: the path keeps at least ``team_distance`` from each active teammate over
+  ``team_horizon``. Ships are steered in index order, and a teammate already steered this step is predicted by
+  the same rollout of the command it was given; the others on their present speed and course, turning at their
+  present yaw rate. Teammates take turns by index: a ship keeps clear of the lower-indexed ones over the whole
+  horizon and of the higher-indexed ones (which keep clear of it) only over its first ``last_resort``. One side
+  yielding avoids the reciprocal "dance" of two ships that both turn; the short look-ahead towards the others
+  covers a yielding ship that cannot get out of the way;
 
 is taken. When no heading is clear of both, land wins: the land-clear heading with the widest teammate
 separation, and with no land-clear heading at all the one whose path keeps farthest from land. Everything is a
@@ -36,7 +39,11 @@ from sb3_colregs.teams.view import TeamView
 from sb3_colregs.units import check_positive, wrap_to_pi
 from sb3_colregs.world.chart import Chart
 
-__all__ = ["Clearance", "candidate_offsets", "clear_heading", "rollout"]
+__all__ = ["ROLLOUT_STEP", "Clearance", "candidate_offsets", "clear_heading", "rollout"]
+
+#: Step of the rollouts of :func:`clear_heading`, s. Paths are sampled every 16 m at 8 m/s; two ships closing at
+#: 16 m/s are sampled 32 m apart, which puts a sampled closest approach of 50 m at most 2.5 m above the true one.
+ROLLOUT_STEP: float = 2.0
 
 
 @dataclass(frozen=True)
@@ -98,23 +105,31 @@ def rollout(view: TeamView, i: int, headings: np.ndarray, speed: float, steps: i
     u0 = float(view.water_speed[i])
     _, t_eq, r_cap = (float(np.asarray(x)) for x in ctl.constants(max(speed, u0)))
     # The closed rate loop is a first-order lag of τ_r T / (T + τ_r) (steering.py), the heading loop one of τ_ψ.
-    a_rate = min(dt * (t_eq + ctl.tau_r) / (ctl.tau_r * t_eq), 1.0)
-    a_speed = min(dt / p.T_U, 1.0) if p.T_U > 0 else 1.0
+    # Exact discretisation of the two lags over a step (explicit Euler would make them too quick).
+    a_rate = 1.0 - math.exp(-dt * (t_eq + ctl.tau_r) / (ctl.tau_r * t_eq))
+    a_speed = 1.0 - math.exp(-dt / p.T_U) if p.T_U > 0 else 1.0
     psi0 = float(view.heading[i])
     # The heading error only shrinks by what the ship turns: wrapped once, then no wrapping is needed.
     err = np.asarray(wrap_to_pi(np.asarray(headings, dtype=np.float64) - psi0), dtype=np.float64)
     r = np.full(len(err), float(view.yaw_rate[i]))
-    psi = np.empty((len(err), steps))
-    turned = np.zeros(len(err))
+    turned = np.zeros((len(err), steps + 1))  # heading change at the end of each step
     inv_tau = 1.0 / ctl.tau_psi
+    done = steps
     for k in range(steps):
+        if float(np.max(np.abs(err))) < 1e-3 and float(np.max(np.abs(r))) < 1e-4:
+            # On its heading (0.06°) and hardly turning: the rest of the path is straight (off by < 1 m at 400 m).
+            done = k
+            break
+            break
         r_d = np.minimum(np.maximum(err * inv_tau, -r_cap), r_cap)
-        r += (r_d - r) * a_rate
-        turn = r * dt
-        turned += turn
+        r_new = r + (r_d - r) * a_rate
+        turn = (r + r_new) * (0.5 * dt)  # the mean turn rate over the step
+        r = r_new
         err -= turn
-        psi[:, k] = turned
-    psi += psi0
+        turned[:, k + 1] = turned[:, k] + turn
+    turned[:, done + 1:] = turned[:, done:done + 1]
+    # The heading in the middle of each step carries its run.
+    psi = psi0 + 0.5 * (turned[:, :-1] + turned[:, 1:])
     u = speed + (u0 - speed) * (1.0 - a_speed) ** np.arange(1, steps + 1)  # the same for every heading
     run = (u * dt)[None, :]
     out = np.empty((len(err), steps, 2))
@@ -192,7 +207,7 @@ def clear_heading(view: TeamView, i: int, heading: float, speed: float, c: Clear
     :return: the heading command, rad (``heading`` itself when it is clear).
     """
     planned = {} if planned is None else planned
-    dt = 1.0
+    dt = ROLLOUT_STEP
     fast = max(speed, float(view.water_speed[i]), 1.0)
     land_steps = math.ceil(c.land_lookahead / fast / dt)
     team_steps = math.ceil(c.team_horizon / dt)
@@ -207,20 +222,33 @@ def clear_heading(view: TeamView, i: int, heading: float, speed: float, c: Clear
         return heading
     headings = np.asarray(wrap_to_pi(heading + candidate_offsets(c.step)), dtype=np.float64)
     steps = max(land_steps if check_land else 0, team_steps if check_team else 0)
-    # The commanded heading first: in open water (the common case) one rollout decides.
-    for subset in (headings[:1], headings):
+    # In the order of trial and in growing chunks: in open water (the common case) the commanded heading alone
+    # decides, and most bends are small.
+    land_parts: list[np.ndarray] = []
+    team_parts: list[np.ndarray] = []
+    for lo, hi in ((0, 1), (1, 7), (7, len(headings))):
+        subset = headings[lo:hi]
         paths = rollout(view, i, subset, speed, steps, dt)
         land = _land_margin(chart, here, paths, land_steps, c) if chart is not None and check_land else None
         team = _team_margin(view, i, paths, c, dt, planned) if check_team else None
         if land is None and team is None:
             return heading
-        land_ok = np.ones(len(subset), dtype=bool) if land is None else land >= 0.0
-        team_ok = np.ones(len(subset), dtype=bool) if team is None else team >= 0.0
-        both = np.flatnonzero(land_ok & team_ok)
-        if both.size:
-            return heading if both[0] == 0 else float(subset[both[0]])
+        ok = np.ones(len(subset), dtype=bool)
+        if land is not None:
+            ok &= land >= 0.0
+            land_parts.append(land)
+        if team is not None:
+            ok &= team >= 0.0
+            team_parts.append(team)
+        if ok.any():
+            k = lo + int(np.argmax(ok))
+            return heading if k == 0 else float(headings[k])
     # Here some teammate blocks every land-clear heading, or land blocks every heading.
-    if team is not None and land_ok.any():
-        k = int(np.argmax(np.where(land_ok, team, -np.inf)))  # argmax keeps the first (least deviation) of ties
-        return float(headings[k])
-    return float(headings[int(np.argmax(land))]) if land is not None else heading
+    land_all = np.concatenate(land_parts) if land_parts else None
+    if team_parts:
+        team_all = np.concatenate(team_parts)
+        land_ok = np.ones(len(headings), dtype=bool) if land_all is None else land_all >= 0.0
+        if land_ok.any():
+            k = int(np.argmax(np.where(land_ok, team_all, -np.inf)))  # argmax keeps the least deviation of ties
+            return float(headings[k])
+    return float(headings[int(np.argmax(land_all))]) if land_all is not None else heading
