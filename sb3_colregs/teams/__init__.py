@@ -7,13 +7,15 @@ controlled ships) and ``colregs`` (roles and scoring towards neutrals); no torch
 Entry point: :func:`make_team_env` (``task`` one of :data:`TASKS`, or a registered task id of
 :data:`TEAM_ENV_IDS`), returning a :class:`ColregsTeamEnv`. The rules of each task, the observation and the reward
 are in :class:`ColregsTeamEnv`'s docstring; layouts in :mod:`sb3_colregs.teams.tasks`; the opponents in
-:mod:`sb3_colregs.teams.heuristics` and the opponent interface in :mod:`sb3_colregs.teams.view`.
+:mod:`sb3_colregs.teams.heuristics` (their land / teammate clearance in :mod:`sb3_colregs.teams.avoidance`) and
+the opponent interface in :mod:`sb3_colregs.teams.view`.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
+from sb3_colregs.teams.avoidance import Clearance
 from sb3_colregs.teams.env import (
     KINDS,
     OBSERVATION_LAYOUTS,
@@ -92,6 +94,7 @@ __all__ = [
     "TASKS",
     "TASK_FEATURES",
     "TEAM_ENV_IDS",
+    "Clearance",
     "ColregsTeamEnv",
     "Heuristic",
     "TaskParams",
