@@ -169,7 +169,7 @@ class TaskParams:
     neutral_speed: tuple[float, float] = (3.0, 5.0)
     neutral_clearance: float = 400.0
     vessel_class: str = "viknes830"
-    neutral_behaviours: dict[str, float] = field(default_factory=dict)
+    neutral_behaviours: dict[str, float] = field(default_factory=dict, hash=False)  # a dict: left out of the hash
 
     def __post_init__(self) -> None:
         check_task(self.task)
