@@ -373,9 +373,10 @@ class World:
         rng: np.random.Generator,
         config: WorldConfig | None = None,
         controlled: Sequence[int] = (0,),
+        give_way_to: Sequence[int] | None = None,
     ) -> World:
         """Build a world from a scenario (same as the constructor)."""
-        return cls(spec, rng, config, controlled)
+        return cls(spec, rng, config, controlled, give_way_to)
 
     # ------------------------------------------------------------------ stepping
     def _current_at(self) -> np.ndarray | None:
