@@ -155,8 +155,7 @@ def dagger(
         rows = columns[0].n_steps
         labelled = FrameReplayBuffer(rows * n, buffer.observation_space, buffer.action_space, device=buffer.device,
                                      n_envs=n, seed=first)
-        add_columns(model, columns, [buffer], labelled=False)
-        add_columns(model, columns, [labelled], labelled=True)
+        add_columns(model, columns, [buffer], labelled_buffers=[labelled])
         parts.append(labelled)
         model.demo_buffer = BufferUnion(parts, seed=first)
         losses = pretrain_actor(model, bc_steps, batch_size=batch, buffer=model.demo_buffer)

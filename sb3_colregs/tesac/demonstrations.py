@@ -184,20 +184,14 @@ class EpisodeRecord:
         """Whether the episode ended with ``info["is_success"]``."""
         return bool(self.infos and not self.cut and self.infos[-1].get("is_success", False))
 
-    def transitions(self, labelled: bool = False) -> Iterator[tuple[dict[str, np.ndarray], dict[str, np.ndarray],
-                                                                    np.ndarray, float, bool, dict[str, Any]]]:
-        """Rebuild the full transitions: ``(obs, next_obs, action, reward, done, info)`` per step.
-
-        :param labelled: give the demonstrator's :attr:`labels` as the actions instead of the executed ones.
-        """
-        if labelled and self.labels is None:
-            raise ValueError(f"episode {self.seed} was recorded without labels")
-        actions = self.labels if labelled else self.actions
+    def transitions(self) -> Iterator[tuple[dict[str, np.ndarray], dict[str, np.ndarray], np.ndarray, float, bool,
+                                            dict[str, Any]]]:
+        """Rebuild the full transitions: ``(obs, next_obs, action, reward, done, info)`` per step."""
         obs = self.reset_obs
         for t in range(len(self.actions)):
             # The env's window drops its oldest frame and appends the new one each step (the buffer checks it).
             nxt = {k: np.concatenate([w[1:], self.frames[k][t][None]]) for k, w in obs.items()}
-            yield obs, nxt, actions[t], float(self.rewards[t]), bool(self.terminated[t] or self.truncated[t]), \
+            yield obs, nxt, self.actions[t], float(self.rewards[t]), bool(self.terminated[t] or self.truncated[t]), \
                 self.infos[t]
             obs = nxt
 
@@ -410,8 +404,7 @@ def seed_replay_buffer(
     demo = FrameReplayBuffer(rows * n, buffer.observation_space, buffer.action_space, device=buffer.device,
                              n_envs=n, seed=seed)
     if clean_labels:
-        add_columns(model, columns, [buffer])
-        add_columns(model, columns, [demo], labelled=True)
+        add_columns(model, columns, [buffer], labelled_buffers=[demo])
     else:
         add_columns(model, columns, [buffer, demo])
     model.demo_buffer = demo
@@ -421,29 +414,39 @@ def seed_replay_buffer(
             "extra_transitions": rows * n - own_steps}
 
 
-def add_columns(model: Any, columns: Sequence[ColumnRollout], buffers: Sequence[Any], labelled: bool = False) -> int:
-    """Add equal-length columns of episodes to buffers of ``len(columns)`` env columns, one row per step.
+def add_columns(model: Any, columns: Sequence[ColumnRollout], buffers: Sequence[Any],
+                labelled_buffers: Sequence[Any] = ()) -> int:
+    """Add equal-length columns of episodes to buffers of ``len(columns)`` env columns, one row per step, in one
+    pass over the rebuilt windows.
 
     :param model: the model (its policy scales the actions into the buffer's range).
     :param columns: from :func:`collect_demonstrations`.
-    :param buffers: the buffers that receive every row.
-    :param labelled: store the demonstrator's labels as the actions (:meth:`EpisodeRecord.transitions`).
+    :param buffers: receive every row with the executed actions.
+    :param labelled_buffers: receive every row with the demonstrator's labels as the actions
+        (:attr:`EpisodeRecord.labels`).
     :return: the rows added.
     """
     rows = columns[0].n_steps
     if any(col.n_steps != rows for col in columns):
         raise ValueError(f"columns must have equal lengths, got {[col.n_steps for col in columns]}")
-    streams = [(t for episode in col.episodes for t in episode.transitions(labelled)) for col in columns]
+    if labelled_buffers and any(e.labels is None for col in columns for e in col.episodes):
+        raise ValueError("labelled buffers need episodes recorded with labels")
+    streams = [(t for episode in col.episodes for t in episode.transitions()) for col in columns]
+    labels = [iter(np.concatenate([e.labels for e in col.episodes])) for col in columns] if labelled_buffers else []
     for _ in range(rows):
         steps = [next(s) for s in streams]
         obs = {k: np.stack([step[0][k] for step in steps]) for k in steps[0][0]}
         next_obs = {k: np.stack([step[1][k] for step in steps]) for k in steps[0][1]}
-        actions = model.policy.scale_action(np.stack([step[2] for step in steps]))
         rewards = np.array([step[3] for step in steps])
         dones = np.array([step[4] for step in steps])
         infos = [step[5] for step in steps]
+        actions = model.policy.scale_action(np.stack([step[2] for step in steps]))
         for buffer in buffers:
             buffer.add(obs, next_obs, actions, rewards, dones, infos)
+        if labelled_buffers:
+            labelled = model.policy.scale_action(np.stack([next(it) for it in labels]))
+            for buffer in labelled_buffers:
+                buffer.add(obs, next_obs, labelled, rewards, dones, infos)
     return rows
 
 
