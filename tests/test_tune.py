@@ -430,3 +430,21 @@ def test_a_trial_killed_between_its_suggestions_keeps_its_whole_point_for_the_re
     assert ran == [(3, point)]  # the retry trains, with the killed trial's whole point
     assert study.trials[2].state == optuna.trial.TrialState.PRUNED and "duplicate" in study.trials[2].user_attrs[
         "skipped"]
+
+
+def test_a_trial_interrupted_between_its_suggestions_is_requeued_with_its_whole_point() -> None:
+    """SIGTERM can land after ``alpha`` was suggested and before ``beta``: the re-queued trial must carry the
+    enqueued grid point, not the partial params (the sampler would fill the rest with another point)."""
+    from sb3_colregs.training import optuna_study
+
+    point = {"alpha": 2.0, "beta": 1.0, "gamma": 0.1}
+    dists = {k: optuna.distributions.FloatDistribution(0.0, 10.0) for k in point}
+    study = optuna.create_study(direction="maximize")
+    study.add_trial(optuna.create_trial(state=optuna.trial.TrialState.FAIL, params={"alpha": 2.0},
+                                        distributions={"alpha": dists["alpha"]}, user_attrs={"interrupted": True},
+                                        system_attrs={"fixed_params": point}))
+    assert optuna_study._requeue_interrupted(study) == [0]
+    retry = study.trials[1]
+    assert retry.state == optuna.trial.TrialState.WAITING and retry.user_attrs["retry_of"] == 0
+    assert retry.system_attrs["fixed_params"] == point
+    assert optuna_study._requeue_interrupted(study) == []  # once only

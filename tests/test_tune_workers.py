@@ -95,6 +95,12 @@ def _point(t: optuna.trial.FrozenTrial) -> tuple[float, float, float]:
     return (t.params["alpha"], t.params["beta"], t.params["gamma"])
 
 
+def _enqueued_point(t: optuna.trial.FrozenTrial) -> tuple[float, float, float]:
+    """The grid point Optuna enqueued for ``t``: a worker killed between its suggestions leaves partial params."""
+    fixed = t.system_attrs["fixed_params"]
+    return (fixed["alpha"], fixed["beta"], fixed["gamma"])
+
+
 def _assert_exactly_once(storage: str) -> list[optuna.trial.FrozenTrial]:
     trials = _trials(storage)
     complete = Counter(_point(t) for t in trials if t.state == TrialState.COMPLETE)
@@ -140,7 +146,7 @@ def test_three_workers_on_postgres_one_killed_mid_trial(postgres_url, tmp_path):
     retries = [t for t in trials if t.system_attrs.get("failed_trial") == killed_trial]
     dump = "\n".join(f"{t.number} {t.state.name} {t.params} {t.user_attrs} {t.system_attrs}" for t in trials)
     assert len(retries) == 1 and retries[0].state == TrialState.COMPLETE, dump  # retried exactly once
-    assert _point(retries[0]) == _point(failed[0])
+    assert _point(retries[0]) == _enqueued_point(failed[0])
 
 
 def test_n_workers_on_sqlite_never_overshoot(tmp_path):
@@ -177,4 +183,4 @@ def test_sigterm_mid_trial_then_an_immediate_rerun_finishes_the_trial(tmp_path):
     assert rerun.returncode == 0, rerun.stderr[-3000:]
     trials = _trials(storage)
     assert [t.state for t in trials] == [TrialState.FAIL, TrialState.COMPLETE]
-    assert trials[1].user_attrs["retry_of"] == 0 and trials[1].params == trials[0].params
+    assert trials[1].user_attrs["retry_of"] == 0 and _point(trials[1]) == _enqueued_point(trials[0])

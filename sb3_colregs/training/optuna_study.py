@@ -346,10 +346,12 @@ def _requeue_interrupted(study: Any) -> list[int]:
     # Stale trials of killed workers are retried by Optuna's RetryFailedTrialCallback (its copies name them in
     # ``failed_trial``); only Ctrl-C / SIGTERM interruptions are re-queued here.
     retried = {t.system_attrs.get("failed_trial") for t in trials}
-    new = [t for t in trials if t.state == TrialState.FAIL and t.user_attrs.get("interrupted") and t.params
-           and t.number not in done and t.number not in retried]
+    # A trial interrupted between its suggestions has partial params: a grid trial's whole point is its enqueued
+    # ``fixed_params``.
+    new = [t for t in trials if t.state == TrialState.FAIL and t.user_attrs.get("interrupted")
+           and (t.system_attrs.get("fixed_params") or t.params) and t.number not in done and t.number not in retried]
     for t in new:
-        study.enqueue_trial(dict(t.params), user_attrs={"retry_of": t.number})
+        study.enqueue_trial(dict(t.system_attrs.get("fixed_params") or t.params), user_attrs={"retry_of": t.number})
     if new:
         study.set_user_attr("requeued", sorted(done | {t.number for t in new}))
     return [t.number for t in new]
