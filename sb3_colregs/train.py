@@ -35,6 +35,7 @@ from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
+from sb3_colregs.tesac.demonstrations import BC_LOSSES
 from sb3_colregs.training import (
     ALGOS,
     DEMO_CONTROLLERS,
@@ -112,6 +113,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--bc-labels", choices=("executed", "clean"), default="executed",
                    help="cloning targets on the demonstrations: the executed (noisy) actions, default, or the "
                         "demonstrator's clean actions")
+    p.add_argument("--bc-loss", choices=BC_LOSSES, default="nll",
+                   help="cloning loss: the likelihood under the actor's squashed Gaussian (default), or the squared "
+                        "error of the deterministic action with the spread fitted by likelihood (mean held)")
     p.add_argument("--no-per", action="store_true", help="uniform replay instead of PER (ablation)")
     p.add_argument("--learning-starts", type=int, default=None)
     p.add_argument("--buffer-size", type=int, default=None)
@@ -155,7 +159,7 @@ def parse_args(argv: Sequence[str] | None = None) -> TrainConfig:
         bc_alpha=args.bc_alpha,
         critic_warmup=args.critic_warmup, bc_steps=args.bc_steps,
         dagger_rounds=args.dagger_rounds, dagger_episodes=args.dagger_episodes, dagger_beta=args.dagger_beta,
-        bc_labels=args.bc_labels, prioritized_replay=not args.no_per,
+        bc_labels=args.bc_labels, bc_loss=args.bc_loss, prioritized_replay=not args.no_per,
         learning_starts=args.learning_starts, buffer_size=args.buffer_size, device=args.device,
         threads=args.threads, env_kwargs=env_kwargs, progress=args.progress, verbose=args.verbose,
         save_replay_buffer=args.save_replay_buffer, resume=args.resume, obs_noise=args.obs_noise,

@@ -163,3 +163,43 @@ def test_pre_tanh_inverts_the_squashing_and_keeps_its_gradient_at_saturation():
     mean.grad = None
     th.nn.functional.mse_loss(mean, pre_tanh(th.zeros(1))).backward()
     assert mean.grad.item() == pytest.approx(20.0)
+
+
+def test_mse_cloning_fits_the_mean_by_squared_error_and_the_spread_with_the_mean_held():
+    """``loss="mse"``: the mean head's gradient is that of the squared error of tanh(μ) alone (independent of σ),
+    the log-std head's that of the squashed-Gaussian likelihood with μ fixed; written out by hand here."""
+    import math
+
+    import torch as th
+
+    from sb3_colregs.tesac.demonstrations import pretrain_actor
+
+    th.manual_seed(0)
+    env = ColregsNavEnv(scenario="static", scenario_kwargs=SHORT)
+    model = TESAC("MultiInputPolicy", DummyVecEnv([lambda: ColregsNavEnv(scenario="static", scenario_kwargs=SHORT)]),
+                  buffer_size=3000, seed=0, device="cpu", policy_kwargs={"net_arch": [32]})
+    seed_replay_buffer(model, env, n_episodes=1, seed=3, rudder_noise=0.1, speed_noise=0.2)
+    buf = model.replay_buffer
+    batch = buf.sample(32)
+    buf.sample = lambda *args, **kwargs: batch  # one fixed minibatch for the hand computation
+    actor = model.actor
+    grads: dict[str, th.Tensor] = {}
+    actor.optimizer.step = lambda: grads.update(  # capture the gradients instead of stepping
+        {name: p.grad.clone() for name, p in actor.named_parameters() if p.grad is not None})
+    loss = pretrain_actor(model, 1, batch_size=32, loss="mse")[0]
+
+    model.policy.set_training_mode(True)
+    mean, log_std, _ = actor.get_action_dist_params(batch.observations)
+    y = batch.actions.clamp(-0.995, 0.995)  # DEMO_ACTION_BOUND
+    squared = ((th.tanh(mean) - y) ** 2).mean()
+    u = th.atanh(y)
+    sigma = log_std.exp()
+    gauss = -0.5 * ((u - mean.detach()) / sigma) ** 2 - log_std - 0.5 * math.log(2 * math.pi)
+    log_lik = (gauss - th.log(1 - y ** 2 + 1e-6)).sum(dim=1).mean()
+    assert loss == pytest.approx(float((squared - log_lik).detach()), rel=1e-4)
+    mu_grad = th.autograd.grad(squared, actor.mu.weight, retain_graph=True)[0]
+    std_grad = th.autograd.grad(-log_lik, actor.log_std.weight)[0]
+    th.testing.assert_close(grads["mu.weight"], mu_grad, rtol=1e-4, atol=1e-7)
+    th.testing.assert_close(grads["log_std.weight"], std_grad, rtol=1e-4, atol=1e-7)
+    with pytest.raises(ValueError, match="loss"):
+        pretrain_actor(model, 1, loss="l1")

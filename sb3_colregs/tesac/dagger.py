@@ -112,6 +112,7 @@ class DAggerRound:
 def dagger(
     model: Any, env: Any, demonstrator: Demonstrator, n_rounds: int, episodes: int, seed: int, bc_steps: int,
     beta: float = 0.5, rudder_noise: float = 0.1, speed_noise: float = 0.2, batch_size: int | None = None,
+    bc_loss: str = "nll",
 ) -> list[DAggerRound]:
     """Run ``n_rounds`` DAgger rounds on ``model``'s actor (module docstring); sets ``model.demo_buffer`` to the
     union of the demonstrations and every round's labelled data.
@@ -128,6 +129,7 @@ def dagger(
     :param rudder_noise: σ of the rudder noise on the executed actions.
     :param speed_noise: σ of the speed noise.
     :param batch_size: cloning minibatch (default the model's).
+    :param bc_loss: the cloning loss, ``"nll"`` or ``"mse"`` (:func:`~.demonstrations.pretrain_actor`).
     :return: one :class:`DAggerRound` per round.
     """
     if n_rounds < 1 or episodes < 1 or bc_steps < 1:
@@ -158,7 +160,7 @@ def dagger(
         add_columns(model, columns, [buffer], labelled_buffers=[labelled])
         parts.append(labelled)
         model.demo_buffer = BufferUnion(parts, seed=first)
-        losses = pretrain_actor(model, bc_steps, batch_size=batch, buffer=model.demo_buffer)
+        losses = pretrain_actor(model, bc_steps, batch_size=batch, buffer=model.demo_buffer, loss=bc_loss)
         own = [e for col in columns for e in col.episodes if e.seed < first + episodes]
         proposed = np.concatenate([e.learner_actions for col in columns for e in col.episodes])
         labels = np.concatenate([e.labels for col in columns for e in col.episodes])

@@ -450,12 +450,22 @@ def add_columns(model: Any, columns: Sequence[ColumnRollout], buffers: Sequence[
     return rows
 
 
-def pretrain_actor(model: Any, n_steps: int, batch_size: int = 64, buffer: Any = None) -> list[float]:
+#: Values of ``pretrain_actor(loss=...)``.
+BC_LOSSES = ("nll", "mse")
+
+
+def pretrain_actor(model: Any, n_steps: int, batch_size: int = 64, buffer: Any = None,
+                   loss: str = "nll") -> list[float]:
     """Behaviour cloning of the actor on the replay buffer's transitions (run right after seeding, when the
     buffer holds only demonstrations): maximise the log-likelihood of the stored actions under the actor's
     squashed Gaussian, so both its mean and its spread are fitted to the demonstrations. (Fitting the mean
     alone leaves SAC's initial spread, σ ≈ 1 before the tanh, which saturates the rudder in every direction
     and undoes the cloning in the first rollouts.)
+
+    ``loss="mse"`` fits the deterministic action ``tanh(μ)`` to the labels by mean squared error and the spread by
+    the likelihood with ``μ`` held fixed. The likelihood couples the two through 1/σ²: on clean labels with one
+    near-constant dimension (the expert's speed command) σ of that dimension collapses and its gradients swamp the
+    small rudder corrections the expert makes when standing on; the squared error weighs every dimension alike.
 
     Only the actor and its own features extractor are trained; the critics learn from scratch once SAC starts.
 
@@ -463,11 +473,16 @@ def pretrain_actor(model: Any, n_steps: int, batch_size: int = 64, buffer: Any =
     :param n_steps: gradient steps (>= 1).
     :param batch_size: minibatch size.
     :param buffer: the transitions to clone (default the replay buffer; DAgger clones its labelled dataset).
-    :return: the negative log-likelihood of every step.
+    :param loss: ``"nll"`` (default) or ``"mse"`` (above).
+    :return: the loss of every step (the negative log-likelihood; for ``"mse"`` the squared error plus the
+        spread's negative log-likelihood).
     """
+    import torch as th
 
     if n_steps < 1:
         raise ValueError(f"n_steps must be >= 1, got {n_steps}")
+    if loss not in BC_LOSSES:
+        raise ValueError(f"loss must be one of {BC_LOSSES}, got {loss!r}")
     buffer = model.replay_buffer if buffer is None else buffer
     if buffer is None or buffer.size() == 0:
         raise ValueError("pretrain_actor needs a seeded replay buffer (see seed_replay_buffer)")
@@ -477,13 +492,17 @@ def pretrain_actor(model: Any, n_steps: int, batch_size: int = 64, buffer: Any =
     for _ in range(n_steps):
         data = buffer.sample(batch_size, env=model._vec_normalize_env)
         mean, log_std, _ = actor.get_action_dist_params(data.observations)
-        dist = actor.action_dist.proba_distribution(mean, log_std)
         # Clipped demonstration actions sit on ±1, where the inverse tanh diverges.
-        loss = -dist.log_prob(data.actions.clamp(-DEMO_ACTION_BOUND, DEMO_ACTION_BOUND)).mean()
+        labels = data.actions.clamp(-DEMO_ACTION_BOUND, DEMO_ACTION_BOUND)
+        if loss == "mse":
+            spread = actor.action_dist.proba_distribution(mean.detach(), log_std)
+            value = th.nn.functional.mse_loss(th.tanh(mean), labels) - spread.log_prob(labels).mean()
+        else:
+            value = -actor.action_dist.proba_distribution(mean, log_std).log_prob(labels).mean()
         actor.optimizer.zero_grad()
-        loss.backward()
+        value.backward()
         actor.optimizer.step()
-        losses.append(float(loss.item()))
+        losses.append(float(value.item()))
     model.policy.set_training_mode(False)
     return losses
 

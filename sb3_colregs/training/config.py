@@ -133,6 +133,8 @@ class TrainConfig:
     :param bc_labels: what the cloning fits on the demonstrations: ``"executed"`` (default: the actions stepped,
         with their exploration noise) or ``"clean"`` (the demonstrator's own actions, :mod:`sb3_colregs.tesac.dagger`
         labels its rounds this way in either case).
+    :param bc_loss: the cloning loss: ``"nll"`` (default: the likelihood of the labels under the actor's squashed
+        Gaussian) or ``"mse"`` (squared error of the deterministic action, the spread fitted with the mean held).
     :param prioritized_replay: False trains with uniform replay (the PER ablation, CLI ``--no-per``; TE-SAC only).
     :param learning_starts: override of the hyperparameter file's ``learning_starts``.
     :param buffer_size: override of the replay buffer size.
@@ -185,6 +187,7 @@ class TrainConfig:
     dagger_episodes: int = 0
     dagger_beta: float = 0.5
     bc_labels: str = "executed"
+    bc_loss: str = "nll"
     prioritized_replay: bool = True
     learning_starts: int | None = None
     buffer_size: int | None = None
@@ -219,8 +222,10 @@ class TrainConfig:
         return self.hyperparams if self.hyperparams is not None else default_hyperparams_path(self.algo)
 
     def _check_types(self) -> None:
+        from sb3_colregs.tesac.demonstrations import BC_LOSSES  # here: the config module stays free of torch
+
         for name, choices in (("algo", ALGOS), ("vec_env", VEC_ENVS), ("demo_controller", DEMO_CONTROLLERS),
-                              ("bc_labels", BC_LABELS)):
+                              ("bc_labels", BC_LABELS), ("bc_loss", BC_LOSSES)):
             if getattr(self, name) not in choices:
                 raise TrainConfigError(name, f"{{{name}}} must be one of {{choices}}, got {{value!r}}",
                                        choices=choices, value=getattr(self, name))

@@ -282,7 +282,8 @@ def _seed_with_demonstrations(model: Any, config: TrainConfig, env_kwargs: dict[
     if config.bc_steps:
         # Executed labels: the replay buffer holds exactly the demonstrations here (the historical recipe's draws).
         source = model.demo_buffer if config.bc_labels == "clean" else None
-        losses = pretrain_actor(model, config.bc_steps, batch_size=model.batch_size, buffer=source)
+        losses = pretrain_actor(model, config.bc_steps, batch_size=model.batch_size, buffer=source,
+                                loss=config.bc_loss)
         stats.update(bc_steps=config.bc_steps, bc_loss_first=losses[0], bc_loss_last=float(np.mean(losses[-50:])))
     if config.dagger_rounds:
         stats["dagger"] = _dagger(model, config, env_kwargs)
@@ -306,7 +307,7 @@ def _dagger(model: Any, config: TrainConfig, env_kwargs: dict[str, Any]) -> list
         rounds = dagger(model, env.env, env.demonstrator, config.dagger_rounds,
                         config.dagger_episodes or config.demo_episodes,
                         seed=config.seed + DEMO_SEED_OFFSET + config.demo_episodes, bc_steps=config.bc_steps,
-                        beta=config.dagger_beta, batch_size=model.batch_size)
+                        beta=config.dagger_beta, batch_size=model.batch_size, bc_loss=config.bc_loss)
     finally:
         env.close()
     records = [{**asdict(r), "label_gap": list(r.label_gap)} for r in rounds]
