@@ -12,10 +12,11 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import math
 from pathlib import Path
 
 import numpy as np
+
+from sb3_colregs.stats import wilson_interval
 
 
 def _monitor_episodes(run_dir: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -31,16 +32,6 @@ def _monitor_episodes(run_dir: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray
     rows.sort()
     lengths = np.array([r[2] for r in rows])
     return np.cumsum(lengths), np.array([r[1] for r in rows]), np.array([r[3] for r in rows], dtype=float)
-
-
-def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
-    """95 % Wilson score interval of a binomial proportion."""
-    if n == 0:
-        return (math.nan, math.nan)
-    p = successes / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return (centre - half, centre + half)
 
 
 def _rolling(x: np.ndarray, window: int) -> np.ndarray:

@@ -5,15 +5,16 @@ import json
 import numpy as np
 import pytest
 
-from sb3_colregs.plot_training import plot_run, wilson_interval
+from sb3_colregs.plot_training import plot_run
+from sb3_colregs.stats import wilson_interval
 
 
 def test_wilson_interval_against_closed_form_values():
     # Wilson score interval, z = 1.96: 0/10 -> (0, z²/(n + z²)); 5/10 symmetric about 0.5.
-    lo, hi = wilson_interval(0, 10)
+    lo, hi = wilson_interval(0, 10, z=1.96)
     assert lo == pytest.approx(0.0, abs=1e-12)
     assert hi == pytest.approx(1.96**2 / (10 + 1.96**2), rel=1e-12)
-    lo, hi = wilson_interval(5, 10)
+    lo, hi = wilson_interval(5, 10, z=1.96)
     assert lo + hi == pytest.approx(1.0, rel=1e-12)
     assert hi - lo == pytest.approx(2 * 1.96 * np.sqrt(0.025 + 1.96**2 / 400) / (1 + 1.96**2 / 10), rel=1e-12)
 

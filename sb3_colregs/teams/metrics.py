@@ -7,18 +7,18 @@ towards the neutral vessels (each ship's trajectory against the neutrals' scored
 :func:`~sb3_colregs.colregs.score_episode`, encounters pooled over the ships with the package's one definition,
 :func:`~sb3_colregs.envs.metrics.pooled_compliance_rate`) and the propulsion energy.
 
-:func:`wilson_interval` is the 95 % Wilson score interval of a binomial proportion (closed form, no scipy).
+:func:`wilson_interval` (from :mod:`sb3_colregs.stats`) is the 95 % Wilson score interval of a binomial proportion.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
 from sb3_colregs.colregs import EpisodeCompliance
 from sb3_colregs.envs.metrics import pooled_compliance_rate, pooled_compliance_score
+from sb3_colregs.stats import wilson_interval
 
 __all__ = ["LOST_STATUSES", "TeamEpisodeMetrics", "outcome_rates", "team_episode_metrics", "wilson_interval"]
 
@@ -126,25 +126,6 @@ def team_episode_metrics(
         energy_mj=float(sum(energy_mj)),
         episode_return=float(sum(returns) / len(returns)) if len(returns) else 0.0, per_ship=per_ship,
     )
-
-
-def wilson_interval(k: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
-    """Wilson score interval of a proportion k / n (default 95 %, z = Φ⁻¹(0.975)).
-
-    (p̂ + z²/2n ± z √(p̂(1 − p̂)/n + z²/4n²)) / (1 + z²/n); (0, 1) when n = 0.
-
-    :raises ValueError: unless 0 <= k <= n.
-    """
-    if isinstance(k, bool) or isinstance(n, bool) or not (0 <= k <= n):
-        raise ValueError(f"k, n: need 0 <= k <= n, got k={k!r}, n={n!r}")
-    if n == 0:
-        return 0.0, 1.0
-    p = k / n
-    z2 = z * z
-    centre = p + z2 / (2 * n)
-    half = z * math.sqrt(p * (1 - p) / n + z2 / (4 * n * n))
-    den = 1 + z2 / n
-    return max(0.0, (centre - half) / den), min(1.0, (centre + half) / den)
 
 
 def outcome_rates(episodes: Iterable[TeamEpisodeMetrics | Mapping[str, Any]]) -> dict[str, Any]:
