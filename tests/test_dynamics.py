@@ -268,3 +268,26 @@ def test_vessel_class_constants():
     M = expm(np.block([[A, np.array([[0.0], [FIRST.K / FIRST.T1]])], [np.zeros((1, 3))]]) * 7.0)
     _t, h = run(FIRST, 0.1, 7.0, 7.0)
     assert h[-1, 0] == pytest.approx(M[0, 2] * 0.1, rel=1e-10)
+
+
+@pytest.mark.parametrize("how", ["deepcopy", "pickle"])
+def test_a_copied_batch_moves_like_the_original_and_apart_from_it(how):
+    """Copies used to lose the link between the row attributes and the state buffer and never moved."""
+    import copy
+    import pickle
+
+    batch = VesselBatch([VIKNES_830, MARINER], north=[0.0, 500.0], east=[0.0, -200.0], heading=[0.3, 2.0],
+                        speed=[6.0, 7.0])
+    rudder, speed = np.array([0.2, -0.1]), np.array([8.0, 5.0])
+    batch.step(rudder, speed, dt=1.0)  # a turning, accelerating state, then copy
+    clone = copy.deepcopy(batch) if how == "deepcopy" else pickle.loads(pickle.dumps(batch))
+    before = batch.position.copy()
+    for _ in range(20):
+        clone.step(rudder, speed, dt=1.0)
+    np.testing.assert_array_equal(batch.position, before)  # the original did not move with its copy
+    assert np.abs(clone.position - before).max() > 100.0
+    for _ in range(20):
+        batch.step(rudder, speed, dt=1.0)
+    np.testing.assert_array_equal(clone.position, batch.position)  # same commands: the same state, bit for bit
+    np.testing.assert_array_equal(clone.heading, batch.heading)
+    np.testing.assert_array_equal(clone.yaw_rate, batch.yaw_rate)

@@ -47,6 +47,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -229,6 +230,11 @@ class VesselBatch:
             "rudder": x[_DELTA], "speed": x[_U], "vel_north": x[_VN], "vel_east": x[_VE], "sog": x[_SOG],
             "cog": x[_COG], "act": x[_DELTA:_U + 1],
         }
+
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
+        # The attributes are views of one state buffer; copied one by one (deepcopy, pickle) they would come
+        # apart from it and a copy would never move. A copy is rebuilt from the parameters and the state instead.
+        return (type(self)._from_state, (self.params, self._x.copy()))
 
     @classmethod
     def _from_state(cls, params: tuple[VesselParams, ...], x: np.ndarray) -> VesselBatch:
