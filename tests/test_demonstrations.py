@@ -166,8 +166,9 @@ def test_pre_tanh_inverts_the_squashing_and_keeps_its_gradient_at_saturation():
 
 
 def test_mse_cloning_fits_the_mean_by_squared_error_and_the_spread_with_the_mean_held():
-    """``loss="mse"``: the mean head's gradient is that of the squared error of tanh(μ) alone (independent of σ),
-    the log-std head's that of the squashed-Gaussian likelihood with μ fixed; written out by hand here."""
+    """``loss="mse"``: the mean head and the trunk get the gradient of the squared error of tanh(μ) alone
+    (independent of σ), the log-std head that of the squashed-Gaussian likelihood with μ fixed; written out by hand
+    here."""
     import math
 
     import torch as th
@@ -197,9 +198,16 @@ def test_mse_cloning_fits_the_mean_by_squared_error_and_the_spread_with_the_mean
     gauss = -0.5 * ((u - mean.detach()) / sigma) ** 2 - log_std - 0.5 * math.log(2 * math.pi)
     log_lik = (gauss - th.log(1 - y ** 2 + 1e-6)).sum(dim=1).mean()
     assert loss == pytest.approx(float((squared - log_lik).detach()), rel=1e-4)
-    mu_grad = th.autograd.grad(squared, actor.mu.weight, retain_graph=True)[0]
+    trunk = [name for name, _ in actor.named_parameters() if name.startswith(("latent_pi.", "features_extractor."))]
+    assert trunk
+    params = dict(actor.named_parameters())
+    mse_grads = th.autograd.grad(squared, [actor.mu.weight] + [params[n] for n in trunk], retain_graph=True,
+                                 allow_unused=True)
     std_grad = th.autograd.grad(-log_lik, actor.log_std.weight)[0]
-    th.testing.assert_close(grads["mu.weight"], mu_grad, rtol=1e-4, atol=1e-7)
+    th.testing.assert_close(grads["mu.weight"], mse_grads[0], rtol=1e-4, atol=1e-7)
+    for name, expected in zip(trunk, mse_grads[1:]):
+        if expected is not None:
+            th.testing.assert_close(grads[name], expected, rtol=1e-4, atol=1e-6)
     th.testing.assert_close(grads["log_std.weight"], std_grad, rtol=1e-4, atol=1e-7)
     with pytest.raises(ValueError, match="loss"):
         pretrain_actor(model, 1, loss="l1")

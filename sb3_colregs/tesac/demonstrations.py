@@ -463,9 +463,10 @@ def pretrain_actor(model: Any, n_steps: int, batch_size: int = 64, buffer: Any =
     and undoes the cloning in the first rollouts.)
 
     ``loss="mse"`` fits the deterministic action ``tanh(μ)`` to the labels by mean squared error and the spread by
-    the likelihood with ``μ`` held fixed. The likelihood couples the two through 1/σ²: on clean labels with one
-    near-constant dimension (the expert's speed command) σ of that dimension collapses and its gradients swamp the
-    small rudder corrections the expert makes when standing on; the squared error weighs every dimension alike.
+    the likelihood with ``μ`` and the trunk held fixed (only the log-std head learns from it). The likelihood
+    couples the two through 1/σ²: on clean labels with one near-constant dimension (the expert's speed command) σ
+    of that dimension collapses and its gradients swamp the small rudder corrections the expert makes when
+    standing on; the squared error weighs every dimension alike.
 
     Only the actor and its own features extractor are trained; the critics learn from scratch once SAC starts.
 
@@ -478,11 +479,14 @@ def pretrain_actor(model: Any, n_steps: int, batch_size: int = 64, buffer: Any =
         spread's negative log-likelihood).
     """
     import torch as th
+    from stable_baselines3.sac.policies import LOG_STD_MAX, LOG_STD_MIN
 
     if n_steps < 1:
         raise ValueError(f"n_steps must be >= 1, got {n_steps}")
     if loss not in BC_LOSSES:
         raise ValueError(f"loss must be one of {BC_LOSSES}, got {loss!r}")
+    if loss == "mse" and model.actor.use_sde:
+        raise ValueError("loss='mse' needs an actor without gSDE (use_sde=False)")
     buffer = model.replay_buffer if buffer is None else buffer
     if buffer is None or buffer.size() == 0:
         raise ValueError("pretrain_actor needs a seeded replay buffer (see seed_replay_buffer)")
@@ -491,13 +495,18 @@ def pretrain_actor(model: Any, n_steps: int, batch_size: int = 64, buffer: Any =
     losses = []
     for _ in range(n_steps):
         data = buffer.sample(batch_size, env=model._vec_normalize_env)
-        mean, log_std, _ = actor.get_action_dist_params(data.observations)
         # Clipped demonstration actions sit on ±1, where the inverse tanh diverges.
         labels = data.actions.clamp(-DEMO_ACTION_BOUND, DEMO_ACTION_BOUND)
         if loss == "mse":
+            # SB3's get_action_dist_params with the spread head on a detached latent: a collapsing σ would
+            # otherwise send 1/σ²-sized gradients through the shared trunk and wreck the mean.
+            latent = actor.latent_pi(actor.extract_features(data.observations, actor.features_extractor))
+            mean = actor.mu(latent)
+            log_std = th.clamp(actor.log_std(latent.detach()), LOG_STD_MIN, LOG_STD_MAX)
             spread = actor.action_dist.proba_distribution(mean.detach(), log_std)
             value = th.nn.functional.mse_loss(th.tanh(mean), labels) - spread.log_prob(labels).mean()
         else:
+            mean, log_std, _ = actor.get_action_dist_params(data.observations)
             value = -actor.action_dist.proba_distribution(mean, log_std).log_prob(labels).mean()
         actor.optimizer.zero_grad()
         value.backward()
