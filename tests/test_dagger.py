@@ -195,3 +195,29 @@ def test_clean_labels_keep_the_noise_out_of_the_cloning_copy_only():
         from sb3_colregs.training.config import TrainConfig
 
         TrainConfig(algo="tesac", bc_labels="noisy")
+
+
+def test_training_obs_noise_perturbs_the_stored_demonstrations_and_leaves_the_demonstrator_alone():
+    """``--obs-noise`` reaches the demonstration envs: the demonstrator (which reads the world) steps exactly the
+    clean env's actions, the frames stored for cloning carry the bounded noise on the kinematic features."""
+    from sb3_colregs.envs.perturbation import NODE_COLUMNS
+    from sb3_colregs.training.vec_env import make_demo_env
+
+    kwargs = {"scenario": "dynamic", "scenario_kwargs": {"route_length": [900.0, 1000.0], "n_islands": 0}}
+    plan = ColumnPlan(7, 1, None, 30, column_noise_state(7, 0), rudder_noise=0.1, speed_noise=0.2)
+    clean = make_demo_env("ColregsNav-v0", 0, kwargs, "route").demonstration_rollout([plan]).episodes[0]
+    noisy = make_demo_env("ColregsNav-v0", 0, kwargs, "route", obs_noise=(0.05, "uniform", None)) \
+        .demonstration_rollout([plan]).episodes[0]
+    np.testing.assert_array_equal(noisy.actions, clean.actions)
+    np.testing.assert_array_equal(noisy.labels, clean.labels)
+    np.testing.assert_array_equal(noisy.frames["mask"], clean.frames["mask"])
+    real = clean.frames["mask"] > 0.5  # (T, N)
+    assert real[:, 1:].any(), "the scenario must have targets in view"
+    diff = noisy.frames["nodes"] - clean.frames["nodes"]
+    kin = diff[..., NODE_COLUMNS][real]
+    assert np.abs(kin).max() <= 0.05 + 1e-6 and np.abs(kin).mean() > 0.01  # U(-ε, ε): mean |δ| = ε/2
+    flags = np.setdiff1d(np.arange(diff.shape[-1]), NODE_COLUMNS)
+    np.testing.assert_array_equal(diff[..., flags], 0.0)
+    np.testing.assert_array_equal(diff[~real], 0.0)  # padding untouched
+    ego = noisy.frames["ego"] - clean.frames["ego"]
+    assert 0.0 < np.abs(ego).max() <= 0.05 + 1e-6

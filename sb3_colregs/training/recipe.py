@@ -134,10 +134,8 @@ def train(config: TrainConfig, *, command: str | None = None) -> TrainResult:
         try:
             # Resumable envs record their episodes (for a bundle) and can replay one (for a resume); their
             # SubprocVecEnv workers leave Ctrl-C to this process, which stops at a consistent point.
-            attacker = None if config.obs_noise_model is None else str(config.obs_noise_model)
-            noise = (config.obs_noise, config.obs_noise_kind, attacker) if config.obs_noise > 0 else None
             env = build_vec_env(config.env_id, resolved.n_envs, config.seed, env_kwargs, str(run_dir / "monitor"),
-                                flatten, config.vec_env, resumable=True, obs_noise=noise)
+                                flatten, config.vec_env, resumable=True, obs_noise=_obs_noise(config))
             to_close.append(env)
             eval_env = build_vec_env(config.env_id, 1, config.seed + EVAL_SEED_OFFSET, env_kwargs, None, flatten,
                                      "dummy", resumable=True)
@@ -272,7 +270,8 @@ def _seed_with_demonstrations(model: Any, config: TrainConfig, env_kwargs: dict[
 
     # One demonstration env per buffer column, in subprocesses when the training envs are (module docstring of
     # sb3_colregs.tesac.demonstrations: the demonstrator needs the env object, so it runs where the env lives).
-    demo_env = build_demo_vec_env(config.env_id, model.n_envs, env_kwargs, config.demo_controller, config.vec_env)
+    demo_env = build_demo_vec_env(config.env_id, model.n_envs, env_kwargs, config.demo_controller, config.vec_env,
+                                  obs_noise=_obs_noise(config))
     try:
         stats = seed_replay_buffer(model, demo_env, config.demo_episodes, seed=config.seed + DEMO_SEED_OFFSET,
                                    clean_labels=config.bc_labels == "clean")
@@ -294,6 +293,14 @@ def _seed_with_demonstrations(model: Any, config: TrainConfig, env_kwargs: dict[
     return stats
 
 
+def _obs_noise(config: TrainConfig) -> tuple[float, str, str | None] | None:
+    """The (ε, kind, attacker) observation perturbation of the training and demonstration envs, or None."""
+    if not config.obs_noise > 0:
+        return None
+    attacker = None if config.obs_noise_model is None else str(config.obs_noise_model)
+    return config.obs_noise, config.obs_noise_kind, attacker
+
+
 def _dagger(model: Any, config: TrainConfig, env_kwargs: dict[str, Any]) -> list[dict[str, Any]]:
     """The DAgger rounds of ``config`` on the cloned actor, in one local env (:mod:`sb3_colregs.tesac.dagger`); their
     reset seeds follow the demonstrations'.
@@ -302,7 +309,7 @@ def _dagger(model: Any, config: TrainConfig, env_kwargs: dict[str, Any]) -> list
     """
     from sb3_colregs.tesac.dagger import dagger
 
-    env = make_demo_env(config.env_id, 0, env_kwargs, config.demo_controller)
+    env = make_demo_env(config.env_id, 0, env_kwargs, config.demo_controller, obs_noise=_obs_noise(config))
     try:
         rounds = dagger(model, env.env, env.demonstrator, config.dagger_rounds,
                         config.dagger_episodes or config.demo_episodes,

@@ -38,6 +38,7 @@ __all__ = [
     "make_demo_env",
     "make_demonstrator",
     "make_env",
+    "with_obs_noise",
 ]
 
 #: Evaluation env seed = training seed + this.
@@ -145,6 +146,25 @@ def _ignore_signals() -> None:
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
 
 
+def with_obs_noise(env: gym.Env, obs_noise: tuple[float, str, str | None] | None) -> gym.Env:
+    """``env`` inside an :class:`~sb3_colregs.envs.perturbation.ObservationNoise` of ``obs_noise`` = (ε, kind,
+    attacker), or ``env`` itself for None or ε = 0; ``attacker`` is a checkpoint zip whose critic the
+    ``"worst_case"`` steps attack (:func:`~sb3_colregs.training.adversary.critic_gradient`; loaded here, in the
+    env's process), or None for random signs."""
+    if obs_noise is None or not obs_noise[0] > 0:
+        return env
+    from sb3_colregs.envs.perturbation import ObservationNoise
+
+    gradient = None
+    if len(obs_noise) > 2 and obs_noise[2] is not None:
+        from stable_baselines3 import SAC
+
+        from sb3_colregs.training.adversary import critic_gradient
+
+        gradient = critic_gradient(SAC.load(obs_noise[2], buffer_size=1, device="cpu"))
+    return ObservationNoise(env, obs_noise[0], obs_noise[1], gradient=gradient)
+
+
 def make_env(
     env_id: str, rank: int, seed: int, env_kwargs: dict[str, Any], monitor_dir: str | None, flatten: bool,
     resumable: bool = False, in_worker: bool = False, obs_noise: tuple[float, str, str | None] | None = None,
@@ -159,28 +179,15 @@ def make_env(
     :param flatten: wrap with ``FlattenObservation`` (plain-SAC baseline).
     :param resumable: wrap the monitored env in :class:`EpisodeLog`.
     :param in_worker: this call runs in a SubprocVecEnv worker; with ``resumable`` it ignores SIGINT and SIGTERM.
-    :param obs_noise: (ε, kind, attacker) of an :class:`~sb3_colregs.envs.perturbation.ObservationNoise` put around
-        the env (before flattening), or None; ``attacker`` is a checkpoint zip whose critic the ``"worst_case"``
-        steps attack (:func:`~sb3_colregs.training.adversary.critic_gradient`; loaded here, in the env's process),
-        or None for random signs.
+    :param obs_noise: (ε, kind, attacker) of the observation perturbation put around the env (before flattening),
+        or None (:func:`with_obs_noise`).
     :return: the Monitor-wrapped (and, if resumable, episode-logged) env, already reset once.
     """
     from stable_baselines3.common.monitor import Monitor
 
     if resumable and in_worker:
         _ignore_signals()
-    env: gym.Env = gym.make(env_id, **env_kwargs)
-    if obs_noise is not None and obs_noise[0] > 0:
-        from sb3_colregs.envs.perturbation import ObservationNoise
-
-        gradient = None
-        if len(obs_noise) > 2 and obs_noise[2] is not None:
-            from stable_baselines3 import SAC
-
-            from sb3_colregs.training.adversary import critic_gradient
-
-            gradient = critic_gradient(SAC.load(obs_noise[2], buffer_size=1, device="cpu"))
-        env = ObservationNoise(env, obs_noise[0], obs_noise[1], gradient=gradient)
+    env = with_obs_noise(gym.make(env_id, **env_kwargs), obs_noise)
     if flatten:
         env = gym.wrappers.FlattenObservation(env)
     filename = os.path.join(monitor_dir, str(rank)) if monitor_dir else None
@@ -247,7 +254,7 @@ def make_demonstrator(kind: str) -> Any:
 
 
 def make_demo_env(env_id: str, column: int, env_kwargs: dict[str, Any], demo_controller: str,
-                  in_worker: bool = False) -> gym.Env:
+                  in_worker: bool = False, obs_noise: tuple[float, str, str | None] | None = None) -> gym.Env:
     """One demonstration env: the bare ColregsNav env (no monitor: demonstrations are not training episodes; no
     time-limit wrapper: the env ends its episodes itself) in a ``DemonstrationCollector``.
 
@@ -257,18 +264,21 @@ def make_demo_env(env_id: str, column: int, env_kwargs: dict[str, Any], demo_con
     :param demo_controller: the demonstrator kind (:func:`make_demonstrator`).
     :param in_worker: this call runs in a SubprocVecEnv worker: it leaves Ctrl-C and SIGTERM to the main process,
         as the training envs' workers do.
+    :param obs_noise: the training envs' observation perturbation (:func:`with_obs_noise`), or None. The
+        demonstrator reads the world, so its actions are those of the clean env; the stored observations (and
+        those a DAgger learner acts on) are perturbed as the training envs' are.
     :return: the collector env.
     """
     from sb3_colregs.tesac.demonstrations import DemonstrationCollector
 
     if in_worker:
         _ignore_signals()
-    env = gym.make(env_id, **env_kwargs).unwrapped
+    env = with_obs_noise(gym.make(env_id, **env_kwargs).unwrapped, obs_noise)
     return DemonstrationCollector(env, functools.partial(make_demonstrator, demo_controller), column)
 
 
 def build_demo_vec_env(env_id: str, n_envs: int, env_kwargs: dict[str, Any], demo_controller: str,
-                       vec_env: str = "auto") -> Any:
+                       vec_env: str = "auto", obs_noise: tuple[float, str, str | None] | None = None) -> Any:
     """The demonstration envs of a run: ``n_envs`` :func:`make_demo_env` envs, subprocesses as the training envs'.
 
     :param env_id: registered env id.
@@ -276,12 +286,13 @@ def build_demo_vec_env(env_id: str, n_envs: int, env_kwargs: dict[str, Any], dem
     :param env_kwargs: kwargs for ``gymnasium.make``.
     :param demo_controller: the demonstrator kind.
     :param vec_env: ``"dummy"``, ``"subproc"`` or ``"auto"`` (SubprocVecEnv for more than one env).
+    :param obs_noise: the training envs' observation perturbation, or None (:func:`make_demo_env`).
     :return: the ``DummyVecEnv`` or ``SubprocVecEnv`` (not reset: each rollout resets with its own seeds).
     """
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     make_demonstrator(demo_controller)  # an unknown kind fails here, not in a worker
     use_subproc = vec_env == "subproc" or (vec_env == "auto" and n_envs > 1)
-    fns = [functools.partial(make_demo_env, env_id, i, env_kwargs, demo_controller, use_subproc)
+    fns = [functools.partial(make_demo_env, env_id, i, env_kwargs, demo_controller, use_subproc, obs_noise)
            for i in range(n_envs)]
     return SubprocVecEnv(fns) if use_subproc else DummyVecEnv(fns)
