@@ -1,4 +1,4 @@
-"""Combine the episodes of several ``evaluate`` runs into one table (the README's COLREGs tables).
+"""Combine the episodes of several ``evaluate`` runs into one table (the COLREGs tables of docs/results.md).
 
     python benchmarks/combine_results.py --out benchmarks/results/v3_crossing --episodes 40 \\
         --run "COLREGs expert=runs/v3/crossing_role_aware:colregs" \\

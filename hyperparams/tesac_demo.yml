@@ -1,7 +1,8 @@
-# TE-SAC hyperparameters for training from route-following demonstrations (README "Training TE-SAC"):
+# TE-SAC hyperparameters for training from route-following demonstrations
+# (docs/results.md "Training TE-SAC on the 2-core machine"):
 # hyperparams/tesac.yml with learning_rate 1e-4 instead of SB3's 3e-4. With --demo-episodes/--bc-steps/--bc-alpha
 # the actor starts as a good cloned policy; at 3e-4 SAC's first updates moved it off the demonstrations faster
-# than the critic learned (runs 6 and 7 in the README), at 1e-4 it improves on them.
+# than the critic learned (runs 6 and 7 in docs/results.md), at 1e-4 it improves on them.
 # Used as: python -m sb3_colregs.train --algo tesac --hyperparams hyperparams/tesac_demo.yml ...
 default: &default
   preset: cpu

@@ -94,7 +94,7 @@ def test_head_on_role_aware_is_compliant_role_agnostic_is_not_readily_apparent(k
     """Head-on at DCPA 0, meeting after 420 s. On the role-aware stack the controller follows the stack's
     starboard alteration of >= 30 deg (Rules 8(b), 14(a)) and passes port to port; on the route alone its own
     avoidance turns less than the 30 deg of a readily apparent alteration, which the scorer fails under Rule 8
-    (DWA on the route alone: the crossing and Imazu tables of the README; 20x dearer than ORCA to run here)."""
+    (DWA on the route alone: the crossing and Imazu tables of docs/results.md; 20x dearer than ORCA to run here)."""
     aware = score_episode(_drive(kind, "role_aware", _target(180.0, 5.0, 420.0)).trajectory())
     (e,) = aware.encounters
     assert e.role == Encounter.HEAD_ON and e.compliant, e.failed_rules

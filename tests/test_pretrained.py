@@ -80,7 +80,8 @@ def test_stage1_policy_reaches_the_goal_on_held_out_episodes(seed, episode):
 
 def test_stage2_policy_passes_an_imazu_case_that_stage1_collides_in():
     """Imazu case 10 (seed 0, the harness's reset seed): the stage-1 checkpoint collided in all 5 evaluation seeds,
-    the stage-2 checkpoint passed all 5 (README, Imazu table). Checked here for the shipped files, both ways."""
+    the stage-2 checkpoint passed all 5 (docs/results.md "Classical baselines (paper Table 5)", Imazu table).
+    Checked here for the shipped files, both ways."""
     from stable_baselines3 import SAC
 
     def run(name: str) -> dict:
@@ -105,8 +106,9 @@ def test_the_colregs_checkpoint_loads_with_plain_sac_on_the_role_aware_stack():
     assert c["env_kwargs"] == {"coordination": "role_aware", "observe_manoeuvre": True}
     assert c["train_command"].startswith("python -m sb3_colregs.train --algo tesac")
     assert (ROOT / c["train_command"].split("--hyperparams ")[1].split()[0]).is_file()
-    # Its held-out evaluation is below the stage cards' 100 episodes (README, "TE-SAC on the role-aware stack"):
-    # the card says how many episodes of which suite, and the counts add up.
+    # Its held-out evaluation is below the stage cards' 100 episodes
+    # (docs/results.md, "TE-SAC on the role-aware stack"): the card says how many episodes of which suite, and the
+    # counts add up.
     suites = c["eval_suites"]
     assert set(suites) == {"ColregsCrossing-v0", "ColregsImazu-v0"}
     assert c["eval_episodes"] == sum(s["episodes"] for s in suites.values())

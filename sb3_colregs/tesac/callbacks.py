@@ -9,9 +9,9 @@ Phases (Table 4), each advancing automatically when its criterion holds on an ev
    every target on a near-collision course, half of them COLREGs-following give-way ships, half keeping course),
    until the success rate exceeds 98 % *and* the pooled COLREGs compliance rate reaches 95 % — the two targets
    of the project's evaluation. On the random-traffic stage the scored encounters are too few to learn or judge
-   the rules from (README, stage 2), hence a stage where every episode has them. The test suites stay out of
-   training: the 22 Imazu cases are fixed geometries of their own generator and ``ColregsCrossing-v0`` episodes
-   come from the crossing generator, neither of which the curriculum uses;
+   the rules from (docs/results.md, "Curriculum stage 2"), hence a stage where every episode has them. The test
+   suites stay out of training: the 22 Imazu cases are fixed geometries of their own generator and
+   ``ColregsCrossing-v0`` episodes come from the crossing generator, neither of which the curriculum uses;
 4. and later: the adversarial phases of Table 4 — 2 v 2 until the win rate exceeds 80 %, then the full N v M —
    run on the team env, whose observation (graph window plus ``kind`` and ``task`` keys) differs from the
    single-ship one, so a team run is a run of its own: ``sb3_colregs.teams_training.curriculum`` (layer 9) has

@@ -3,7 +3,7 @@
 Why: behaviour cloning fits the demonstrator's actions on the demonstrator's states only. Once the cloned actor
 drifts (a heading error, a late turn), it is in states the demonstrations never showed, its errors compound, and
 on the role-aware stack that is exactly how the cloned TE-SAC fails Rule 17: it weaves while it should stand on
-(README, "TE-SAC on the role-aware stack"). DAgger rolls out the current actor, asks the demonstrator what it
+(docs/results.md, "TE-SAC on the role-aware stack"). DAgger rolls out the current actor, asks the demonstrator what it
 would have done in every visited state, adds those labelled states to the cloning data, and clones again.
 
 Round ``i`` (1 … R) runs ``episodes`` episodes with the mixture policy of the paper: each step executes the

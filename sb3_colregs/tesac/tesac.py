@@ -308,7 +308,8 @@ class TESAC(SAC):
                 # TD3+BC-style regulariser (Fujimoto & Gu 2021): the SAC term scaled by α/mean|Q| plus the squared
                 # error to demonstrated actions, so the actor improves on the demonstrations without leaving them.
                 # The error is taken before the tanh squashing: after it, its gradient vanishes once the actor
-                # saturates (1 − tanh² → 0), which is exactly where SAC drove the rudder (README, run 6).
+                # saturates (1 − tanh² → 0), which is exactly where SAC drove the rudder
+                # (docs/results.md "Training TE-SAC on the 2-core machine", run 6).
                 demo = self.demo_buffer.sample(batch_size, env=self._vec_normalize_env)
                 demo_mean, _, _ = self.actor.get_action_dist_params(demo.observations)
                 bc_loss = th.nn.functional.mse_loss(demo_mean, pre_tanh(demo.actions))
