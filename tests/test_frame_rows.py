@@ -97,11 +97,12 @@ def _check_push_state(seed, n, max_vessels, window, spread, confidence, pass_ran
 
 @settings(max_examples=200, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), n_lookahead=st.integers(1, 5), n_sectors=st.integers(1, 16),
-       manoeuvre=st.sampled_from([None, "idle", "active"]))
-def test_ego_values_equal_the_numpy_ego_vector(seed, n_lookahead, n_sectors, manoeuvre):
+       manoeuvre=st.sampled_from([None, "idle", "active"]), fine=st.booleans())
+def test_ego_values_equal_the_numpy_ego_vector(seed, n_lookahead, n_sectors, manoeuvre, fine):
     rng = np.random.default_rng(seed)
+    scale = math.radians(5.0) if fine and manoeuvre is not None else None
     builder = ObservationBuilder(n_lookahead=n_lookahead, n_sectors=n_sectors, land_range=2000.0,
-                                 manoeuvre=manoeuvre is not None)
+                                 manoeuvre=manoeuvre is not None, manoeuvre_error_scale=scale)
     kwargs = _ego_kwargs(rng, n_lookahead, n_sectors)
     if manoeuvre is not None:
         kwargs["manoeuvre"] = None if manoeuvre == "idle" else (float(rng.uniform(-3, 3)), float(rng.uniform(0, 1)))

@@ -111,6 +111,7 @@ def ego_values(
     time_left_frac: float,
     manoeuvre: tuple[float, float] | None = None,
     with_manoeuvre: bool = False,
+    manoeuvre_error_scale: float | None = None,
 ) -> list[float]:
     """The ego vector as a list, equal to ``ObservationBuilder.ego_vector(...).tolist()``.
 
@@ -118,6 +119,7 @@ def ego_values(
 
     :param land_range: the builder's maximum land range, m.
     :param with_manoeuvre: the builder's ``manoeuvre`` flag (append the four manoeuvre columns).
+    :param manoeuvre_error_scale: the builder's ``manoeuvre_error_scale`` (then the fine course-error column).
     """
     c, s = float(np.cos(own_heading)), float(np.sin(own_heading))
     # Clips as conditional expressions (np.clip's values, NaN and -0.0 included; a third of min(max()) time).
@@ -151,4 +153,6 @@ def ego_values(
         else:
             error, factor = manoeuvre
             out += [1.0, float(np.cos(error)), float(np.sin(error)), factor]
+        if manoeuvre_error_scale is not None:
+            out.append(0.0 if manoeuvre is None else min(max(manoeuvre[0] / manoeuvre_error_scale, -1.0), 1.0))
     return out

@@ -100,6 +100,7 @@ class NavConfig:
     current_aware_planning: bool = True
     coordination: str = "role_agnostic"
     observe_manoeuvre: bool = False
+    manoeuvre_error_scale: float | None = None
     coordinator: CoordinatorConfig = field(
         default_factory=lambda: CoordinatorConfig(n_lookahead=3, planner="two_level")
     )
@@ -131,6 +132,14 @@ class NavConfig:
         if self.observe_manoeuvre and self.coordination != "role_aware":
             raise ValueError("NavConfig.observe_manoeuvre needs coordination='role_aware' (the role-agnostic stack "
                              f"has no manoeuvre), got coordination={self.coordination!r}")
+        if self.manoeuvre_error_scale is not None:
+            scale = self.manoeuvre_error_scale
+            if not (isinstance(scale, (int, float)) and not isinstance(scale, bool) and math.isfinite(scale)
+                    and scale > 0):
+                raise ValueError(f"NavConfig.manoeuvre_error_scale must be a finite number > 0 or None, got "
+                                 f"{scale!r}")
+            if not self.observe_manoeuvre:
+                raise ValueError("NavConfig.manoeuvre_error_scale needs observe_manoeuvre=True")
         for name, cls in (("coordinator", CoordinatorConfig), ("reward", RewardConfig), ("world", WorldConfig)):
             if not isinstance(getattr(self, name), cls):
                 raise ValueError(f"NavConfig.{name} must be a {cls.__name__}")
@@ -293,7 +302,7 @@ class ColregsNavEnv(gym.Env):
                             "observation='ground_truth' they change nothing (pass observation='fused')")
         self._builder = ObservationBuilder(cfg.window, cfg.max_vessels, cfg.n_lookahead, cfg.n_sectors,
                                            cfg.land_range, cfg.sensor_range, cfg.observe_manoeuvre,
-                                           confidence=self._fused)
+                                           confidence=self._fused, manoeuvre_error_scale=cfg.manoeuvre_error_scale)
         self._world_config = cfg.world_config()
         #: Build the step's frame with the scalar builder (False: the numpy reference, for the tests).
         self._fast_frames = True

@@ -40,14 +40,18 @@ N_RULES = 6
 
 
 MANOEUVRE_FEATURES = ("manoeuvre_active", "cos_manoeuvre_error", "sin_manoeuvre_error", "manoeuvre_speed_factor")
+#: The extra column of ``manoeuvre_error_scale``: the course error divided by the scale, clipped to [−1, 1].
+MANOEUVRE_FINE_FEATURE = "manoeuvre_error_fine"
 
 
-def ego_feature_names(n_lookahead: int, n_sectors: int, manoeuvre: bool = False) -> tuple[str, ...]:
+def ego_feature_names(n_lookahead: int, n_sectors: int, manoeuvre: bool = False,
+                      fine_error: bool = False) -> tuple[str, ...]:
     """Names of the ego columns for a given number of look-ahead waypoints and land sectors.
 
     :param n_lookahead: look-ahead waypoints.
     :param n_sectors: land-range sectors.
     :param manoeuvre: append :data:`MANOEUVRE_FEATURES`.
+    :param fine_error: then also :data:`MANOEUVRE_FINE_FEATURE`.
     """
     names = ["sog", "yaw_rate", "rudder", "speed_cmd", "cte", "cos_heading_error", "sin_heading_error"]
     for i in range(n_lookahead):
@@ -57,6 +61,8 @@ def ego_feature_names(n_lookahead: int, n_sectors: int, manoeuvre: bool = False)
     names += ["current_x", "current_y", "time_left"]
     if manoeuvre:
         names += list(MANOEUVRE_FEATURES)
+        if fine_error:
+            names.append(MANOEUVRE_FINE_FEATURE)
     return tuple(names)
 
 
@@ -92,6 +98,8 @@ class ObservationBuilder:
     :param sensor_range: targets farther than this (m) are not observed (paper: radar 5 km).
     :param manoeuvre: the ego vector ends with :data:`MANOEUVRE_FEATURES`.
     :param confidence: add the ``confidence`` key (module docstring).
+    :param manoeuvre_error_scale: with ``manoeuvre``: also :data:`MANOEUVRE_FINE_FEATURE`, the manoeuvre's course
+        error over this scale (rad), clipped to [−1, 1] (0 with no manoeuvre); None: no such column.
     """
 
     def __init__(
@@ -104,6 +112,7 @@ class ObservationBuilder:
         sensor_range: float = 5000.0,
         manoeuvre: bool = False,
         confidence: bool = False,
+        manoeuvre_error_scale: float | None = None,
     ) -> None:
         if window < 1:
             raise ValueError(f"window must be >= 1, got {window}")
@@ -119,9 +128,14 @@ class ObservationBuilder:
         self.n_sectors = n_sectors
         self.land_range = land_range
         self.sensor_range = sensor_range
+        if manoeuvre_error_scale is not None and not (manoeuvre and manoeuvre_error_scale > 0):
+            raise ValueError("manoeuvre_error_scale must be > 0 and needs manoeuvre=True, got "
+                             f"{manoeuvre_error_scale!r}")
         self.manoeuvre = bool(manoeuvre)
         self.confidence = bool(confidence)
-        self.ego_names = ego_feature_names(n_lookahead, n_sectors, self.manoeuvre)
+        self.manoeuvre_error_scale = None if manoeuvre_error_scale is None else float(manoeuvre_error_scale)
+        self.ego_names = ego_feature_names(n_lookahead, n_sectors, self.manoeuvre,
+                                           self.manoeuvre_error_scale is not None)
         self.ego_dim = len(self.ego_names)
         self._window: dict[str, np.ndarray] = {}
 
@@ -277,10 +291,12 @@ class ObservationBuilder:
         out[k + 2] = time_left_frac
         if self.manoeuvre:
             if manoeuvre is None:
-                out[k + 3 :] = (0.0, 1.0, 0.0, 1.0)
+                out[k + 3 : k + 7] = (0.0, 1.0, 0.0, 1.0)
             else:
                 error, factor = manoeuvre
-                out[k + 3 :] = (1.0, np.cos(error), np.sin(error), factor)
+                out[k + 3 : k + 7] = (1.0, np.cos(error), np.sin(error), factor)
+            if self.manoeuvre_error_scale is not None:
+                out[k + 7] = 0.0 if manoeuvre is None else np.clip(manoeuvre[0] / self.manoeuvre_error_scale, -1, 1)
         return out
 
     def reset(self, frame: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
@@ -327,7 +343,8 @@ class ObservationBuilder:
             own_position=own_position, own_heading=own_heading, sog=sog, yaw_rate_frac=yaw_rate_frac,
             rudder_frac=rudder_frac, speed_cmd_frac=speed_cmd_frac, cte=cte, heading_error=heading_error,
             waypoints=waypoints, goal=goal, land_ranges=land_ranges, land_range=self.land_range, current=current,
-            time_left_frac=time_left_frac, manoeuvre=manoeuvre, with_manoeuvre=self.manoeuvre)
+            time_left_frac=time_left_frac, manoeuvre=manoeuvre, with_manoeuvre=self.manoeuvre,
+            manoeuvre_error_scale=self.manoeuvre_error_scale)
 
     def push_state(
         self,
