@@ -165,6 +165,11 @@ def test_train_with_dagger_on_two_envs_records_the_rounds_and_resumes(tmp_path) 
     record = yaml.safe_load((result.run_dir / "config.yml").read_text(encoding="utf-8"))
     rounds = record["demonstrations"]["dagger"]
     assert [r["round"] for r in rounds] == [1, 2] and [r["beta"] for r in rounds] == [0.5, 0.25]
+    # config.yml names every option that changes what is learned (read back from the run, not the config object).
+    assert {k: record[k] for k in ("dagger_rounds", "dagger_episodes", "dagger_beta", "bc_labels", "bc_loss",
+                                   "prioritized_replay", "obs_noise")} == {
+        "dagger_rounds": 2, "dagger_episodes": 2, "dagger_beta": 0.5, "bc_labels": "executed", "bc_loss": "nll",
+        "prioritized_replay": True, "obs_noise": 0.0}
     assert all(r["transitions"] % 2 == 0 and 0.0 < r["learner_share"] < 1.0 for r in rounds)
     # The bundle holds the replay buffer (demonstrations, both rounds' executed transitions, the 20 training
     # steps = 10 rows of 2 envs) and the union of the labelled data; a resumed run starts from them.
