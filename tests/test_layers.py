@@ -22,6 +22,7 @@ PACKAGE = Path(__file__).resolve().parent.parent / "sb3_colregs"
 LAYERS: dict[str, int] = {
     "_lazy": 0,
     "units": 0,
+    "stats": 0,
     "pretrained": 0,
     # The package root registers the envs by entry-point string and re-exports TESAC lazily (so that
     # ``import sb3_colregs`` stays light); it imports nothing else, so every layer may import it.
