@@ -72,16 +72,24 @@ def test_seeded_transitions_are_the_episode_and_sample_back():
         seed_replay_buffer(model, env, 0, seed=0)
 
 
-def test_behaviour_cloning_moves_the_actor_to_the_demonstrated_actions():
+def _seeded_model(rudder_noise: float, speed_noise: float) -> TESAC:
+    """A small TE-SAC whose buffer holds one static-stage demonstration episode (reset seed 3)."""
     import torch as th
-
-    from sb3_colregs.tesac.demonstrations import pretrain_actor
 
     th.manual_seed(0)
     env = ColregsNavEnv(scenario="static", scenario_kwargs=SHORT)
     model = TESAC("MultiInputPolicy", DummyVecEnv([lambda: ColregsNavEnv(scenario="static", scenario_kwargs=SHORT)]),
                   buffer_size=3000, seed=0, device="cpu", policy_kwargs={"net_arch": [32]})
-    seed_replay_buffer(model, env, n_episodes=1, seed=3, rudder_noise=0.0, speed_noise=0.0)
+    seed_replay_buffer(model, env, n_episodes=1, seed=3, rudder_noise=rudder_noise, speed_noise=speed_noise)
+    return model
+
+
+def test_behaviour_cloning_moves_the_actor_to_the_demonstrated_actions():
+    import torch as th
+
+    from sb3_colregs.tesac.demonstrations import pretrain_actor
+
+    model = _seeded_model(rudder_noise=0.0, speed_noise=0.0)
     buf = model.replay_buffer
     obs, _ = buf.windows(np.arange(buf.pos), np.zeros(buf.pos, dtype=int))
     target = th.as_tensor(buf.actions[: buf.pos, 0])
@@ -175,11 +183,7 @@ def test_mse_cloning_fits_the_mean_by_squared_error_and_the_spread_with_the_mean
 
     from sb3_colregs.tesac.demonstrations import pretrain_actor
 
-    th.manual_seed(0)
-    env = ColregsNavEnv(scenario="static", scenario_kwargs=SHORT)
-    model = TESAC("MultiInputPolicy", DummyVecEnv([lambda: ColregsNavEnv(scenario="static", scenario_kwargs=SHORT)]),
-                  buffer_size=3000, seed=0, device="cpu", policy_kwargs={"net_arch": [32]})
-    seed_replay_buffer(model, env, n_episodes=1, seed=3, rudder_noise=0.1, speed_noise=0.2)
+    model = _seeded_model(rudder_noise=0.1, speed_noise=0.2)
     buf = model.replay_buffer
     batch = buf.sample(32)
     buf.sample = lambda *args, **kwargs: batch  # one fixed minibatch for the hand computation
