@@ -169,10 +169,13 @@ def test_world_snapshot_restore_repeats_give_way_traffic_bit_for_bit() -> None:
         _drive(b, 1, k)
 
 
-def test_far_targets_skip_the_tracker_without_changing_anything() -> None:
-    """Targets beyond the re-arm range are not re-tracked every step; updating them anyway gives the same run."""
+@pytest.mark.parametrize("many", [False, True], ids=["own_ship_rules", "many_vessel_rules"])
+def test_far_targets_skip_the_tracker_without_changing_anything(many: bool) -> None:
+    """Targets beyond the re-arm range are not re-tracked every step; updating them anyway gives the same run
+    (for the single-ship rules and for the rules towards every vessel, ``give_way_to``)."""
     spec = _scenario()
-    a, b = World(spec, np.random.default_rng(3)), World(spec, np.random.default_rng(3))
+    kw = {"give_way_to": list(range(1 + len(spec.targets)))} if many else {}
+    a, b = World(spec, np.random.default_rng(3), **kw), World(spec, np.random.default_rng(3), **kw)
     _drive(a, 1)
     _drive(b, 1)
     b.traffic._r_skip = math.inf  # never skip
@@ -197,20 +200,6 @@ def test_give_way_to_the_own_ship_alone_reproduces_the_single_ship_rules_bit_for
         altered |= bool(b.traffic.avoiding.any())
     assert altered  # the comparison covers give-way alterations, not only straight running
     np.testing.assert_array_equal(a.trajectory().position, b.trajectory().position)
-
-
-def test_far_vessels_skip_the_trackers_of_the_many_vessel_rules_without_changing_anything() -> None:
-    spec = _scenario()
-    rows = list(range(1 + len(spec.targets)))
-    a = World(spec, np.random.default_rng(3), give_way_to=rows)
-    b = World(spec, np.random.default_rng(3), give_way_to=rows)
-    _drive(a, 1)
-    _drive(b, 1)
-    b.traffic._r_skip = math.inf  # never skip
-    _drive(a, 1200, 1)
-    _drive(b, 1200, 1)
-    np.testing.assert_array_equal(a.trajectory().position, b.trajectory().position)
-    np.testing.assert_array_equal(a.traffic.roles, b.traffic.roles)
 
 
 def test_give_way_to_rejects_bad_rows() -> None:
