@@ -40,12 +40,11 @@ from sb3_colregs.colregs import ColregsConfig, Encounter
 from sb3_colregs.control.base import ClassicalController
 from sb3_colregs.control.sbmpc import MPCDecision, SBMPCConfig, ScenarioMPC
 from sb3_colregs.navigation import NavigationConfig, NavigationStack, RoleAwareConfig
-from sb3_colregs.navigation.steering import HeadingController, lookahead_point
-from sb3_colregs.units import check_positive, wrap_to_pi
+from sb3_colregs.navigation.steering import HeadingController, course_over_ground, heading_for_course
+from sb3_colregs.units import check_positive
 
 __all__ = ["ColregsExpert", "ColregsExpertConfig"]
 
-_STILL = 0.3  # m/s: below this speed over ground the course is undefined and the heading is steered instead
 
 
 @dataclass(frozen=True)
@@ -161,6 +160,9 @@ class ColregsExpert(ClassicalController):
     def act(self, env: Any, obs: Any) -> np.ndarray:
         u = env.unwrapped
         rudder, speed = self.commands(u.world, None, 0.0)  # type: ignore[arg-type]
+        if getattr(u, "action_interface", "rudder") == "course":
+            # The chosen course itself, so that the env's course loop steers exactly as commands() did.
+            return u.course_to_action(float(self.last_course), speed)
         return u.commands_to_action(rudder, speed)
 
     def commands(self, world: Any, route: np.ndarray | None = None, along_track: float = 0.0,
@@ -179,31 +181,18 @@ class ColregsExpert(ClassicalController):
         fleet = world.fleet
         own = fleet.position[0]
         vel = world.velocity[0]
-        sog = math.hypot(float(vel[0]), float(vel[1]))
         psi = float(fleet.heading[0])
-        cog = math.atan2(float(vel[1]), float(vel[0])) if sog > _STILL else psi
+        cog = course_over_ground(psi, float(vel[0]), float(vel[1]))
         current = world.current.velocity(own[None])[0] if not world.current.is_zero else np.zeros(2)
-        nominal, factor = self._nominal(stack, own, cog)
+        nominal, factor = stack.nominal(own, cog, self.config.lookahead)
         nominal_speed = factor * self.cruise_speed
         decision = self._decide(world, stack, own, cog, float(fleet.speed[0]), current, nominal, nominal_speed)
         self.last_decision, self.last_course, self.last_nominal = decision, decision.course, (nominal, nominal_speed)
         self._last_offset = float(decision.offsets[decision.index])
-        heading_cmd = psi + float(wrap_to_pi(decision.course - cog)) if sog > _STILL else decision.course
+        heading_cmd = heading_for_course(decision.course, psi, float(vel[0]), float(vel[1]))
         rudder = float(hc.rudder(heading_cmd, psi, float(fleet.yaw_rate[0]), float(fleet.speed[0])))
         p = self.params
         return rudder, float(min(max(decision.speed, p.U_min), p.U_max))
-
-    def _nominal(self, stack: NavigationStack, own: np.ndarray, cog: float) -> tuple[float, float]:
-        """The manoeuvre's (course, speed factor), else the route's line-of-sight course at cruise speed."""
-        m = stack.manoeuvre
-        if m is not None:
-            return m.course, m.speed_factor
-        g = stack.guidance
-        aim = lookahead_point(stack.route, g.along_track if g is not None else 0.0, self.config.lookahead)
-        d = aim - own
-        if math.hypot(float(d[0]), float(d[1])) < 1e-6:
-            return cog, 1.0
-        return math.atan2(float(d[1]), float(d[0])), 1.0
 
     def _decide(self, world: Any, stack: NavigationStack, own: np.ndarray, cog: float, speed: float,
                 current: np.ndarray, nominal: float, nominal_speed: float) -> MPCDecision:

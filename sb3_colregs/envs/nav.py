@@ -26,6 +26,7 @@ from sb3_colregs.envs.rule_reward import VerdictLedger, shaping
 from sb3_colregs.navigation import COORDINATIONS, NavigationConfig, NavigationStack, SensingConfig
 from sb3_colregs.navigation.channel import LOSS_MODELS
 from sb3_colregs.navigation.sensor_models import RadarConfig
+from sb3_colregs.navigation.steering import HeadingController, course_over_ground, heading_for_course
 from sb3_colregs.planning.coordinator import Coordinator, CoordinatorConfig, Guidance, UnreachableGoalError
 from sb3_colregs.scenarios import GENERATORS, generate
 from sb3_colregs.units import wrap_to_pi
@@ -35,6 +36,10 @@ from sb3_colregs.world.world import World, WorldConfig
 _FILE_SUFFIXES = (".yaml", ".yml", ".json")
 #: Values of ``NavConfig.observation``.
 OBSERVATIONS: tuple[str, ...] = ("ground_truth", "fused")
+#: Values of ``NavConfig.action``.
+ACTION_INTERFACES: tuple[str, ...] = ("rudder", "course")
+#: Values of ``NavConfig.course_reference``.
+COURSE_REFERENCES: tuple[str, ...] = ("route", "nominal")
 #: Length (m) a fused node gets when neither the camera nor AIS has classified its vessel.
 UNKNOWN_LENGTH = 20.0
 
@@ -81,6 +86,20 @@ class NavConfig:
     :param packet_loss: fraction of AIS messages lost, in [0, 1) (fused observation only).
     :param packet_loss_model: ``"bernoulli"`` or ``"gilbert_elliott"`` (bursty, :mod:`sb3_colregs.navigation.channel`).
     :param burst_length: mean burst of consecutive losses of the Gilbert–Elliott channel, messages.
+    :param action: what the first action component commands: ``"rudder"`` (the default, ``docs/design.md``:
+        rudder angle / δ_max) or ``"course"``: a course over ground ``course_range`` × a from a reference
+        course (``course_reference``), made good by the env's
+        :class:`~sb3_colregs.navigation.steering.HeadingController` as the COLREGs expert steers. A course is
+        held by a constant action, where a held rudder turns the ship: a small error of a learned action is a
+        small course error instead of a drift.
+    :param course_range: rad of course offset at |a| = 1 with ``action="course"``, in (0, π]; 120° by default:
+        the COLREGs expert's courses lie up to 82° from the route's in the crossing (giving way) and 108° in Imazu
+        cases 4 and 13 (the stand-on action of Rule 17(a)(ii)).
+    :param course_reference: ``"route"`` (the default): the course of the D* Lite route's present segment (whose
+        difference from the heading is in ``ego``), so the policy itself makes every COLREGs alteration;
+        ``"nominal"``: the navigation stack's nominal course
+        (:meth:`~sb3_colregs.navigation.NavigationStack.nominal`: the active COLREGs manoeuvre's, else the line
+        of sight), so a zero action is the role-aware stack's own behaviour and the policy learns a residual.
     """
 
     dt: float = 1.0
@@ -112,6 +131,9 @@ class NavConfig:
     packet_loss: float = 0.0
     packet_loss_model: str = "bernoulli"
     burst_length: float = 3.0
+    action: str = "rudder"
+    course_range: float = 2 * math.pi / 3
+    course_reference: str = "route"
 
     def __post_init__(self) -> None:
         for name in ("dt", "land_range", "sensor_range", "goal_radius", "time_limit_factor", "risk_replan_time",
@@ -160,6 +182,14 @@ class NavConfig:
             # One sea state per env: the world's waves and the sensors' noise must not silently disagree.
             raise ValueError(f"NavConfig.sea_state ({self.sea_state!r}) and NavConfig.world.sea_state "
                              f"({self.world.sea_state!r}) disagree: set the sea state once, as NavConfig.sea_state")
+        if self.action not in ACTION_INTERFACES:
+            raise ValueError(f"NavConfig.action must be one of {ACTION_INTERFACES}, got {self.action!r}")
+        if not (isinstance(self.course_range, (int, float)) and not isinstance(self.course_range, bool)
+                and 0.0 < self.course_range <= math.pi):
+            raise ValueError(f"NavConfig.course_range must be a number in (0, pi] (rad), got {self.course_range!r}")
+        if self.course_reference not in COURSE_REFERENCES:
+            raise ValueError(f"NavConfig.course_reference must be one of {COURSE_REFERENCES}, got "
+                             f"{self.course_reference!r}")
         if self.observation == "fused":
             self.sensing()  # a channel that cannot exist (burst too short for the loss) fails here
 
@@ -212,8 +242,10 @@ class ColregsNavEnv(gym.Env):
     ## Action Space
 
     ``Box(-1, 1, (2,), float32)``: ``[rudder command / δ_max, speed command]``, the speed command mapped
-    linearly from [−1, 1] to [U_min, U_max] of the own ship. Out-of-range values are clipped; a NaN or infinite
-    action raises ``ValueError`` and leaves the env unchanged.
+    linearly from [−1, 1] to [U_min, U_max] of the own ship. With ``action="course"`` the first component is a
+    course over ground instead, ``course_range`` × a from the navigation stack's nominal course (the COLREGs
+    manoeuvre's, else the route's line of sight), which the env's heading controller makes good. Out-of-range
+    values are clipped; a NaN or infinite action raises ``ValueError`` and leaves the env unchanged.
 
     ## Observation Space
 
@@ -361,22 +393,80 @@ class ColregsNavEnv(gym.Env):
         """Decision period in s."""
         return self.config.dt
 
+    @property
+    def action_interface(self) -> str:
+        """``NavConfig.action``: ``"rudder"`` or ``"course"``."""
+        return self.config.action
+
     def action_to_commands(self, action: np.ndarray) -> tuple[float, float]:
-        """Map an action in [−1, 1]² to (rudder command in rad, speed command in m/s)."""
+        """Map an action in [−1, 1]² to (rudder command in rad, speed command in m/s) in the present state."""
         a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
         return self._commands(float(a[0]), float(a[1]))
 
-    def _commands(self, rudder: float, speed: float) -> tuple[float, float]:
+    def _commands(self, steer: float, speed: float) -> tuple[float, float]:
         """:meth:`action_to_commands` of an action already clipped to [−1, 1]², as two floats."""
         p = self.own_params
-        return rudder * p.delta_max, p.U_min + 0.5 * (speed + 1.0) * (p.U_max - p.U_min)
+        if self.config.action == "course":
+            rudder = self._course_rudder(self.course_reference() + steer * self.config.course_range)
+        else:
+            rudder = steer * p.delta_max
+        return rudder, self._speed_command(speed)
 
-    def commands_to_action(self, rudder: float, speed: float) -> np.ndarray:
-        """Inverse of :meth:`action_to_commands` (clipped to the action box)."""
+    def _speed_command(self, speed: float) -> float:
+        p = self.own_params
+        return p.U_min + 0.5 * (speed + 1.0) * (p.U_max - p.U_min)
+
+    def _speed_action(self, speed: float) -> float:
         p = self.own_params
         span = p.U_max - p.U_min
-        a1 = 2.0 * (speed - p.U_min) / span - 1.0 if span > 0 else 0.0
-        return np.clip(np.array([rudder / p.delta_max, a1], dtype=np.float32), -1.0, 1.0)
+        return 2.0 * (speed - p.U_min) / span - 1.0 if span > 0 else 0.0
+
+    def _course_rudder(self, course: float) -> float:
+        """The rudder command (rad) of the course loop for a course over ground to make good."""
+        world = self._require_world()
+        fleet = world.fleet
+        v = world.velocity[0]
+        psi = float(fleet.heading[0])
+        heading_cmd = heading_for_course(course, psi, float(v[0]), float(v[1]))
+        return float(self._heading_controller.rudder(heading_cmd, psi, float(fleet.yaw_rate[0]),
+                                                     float(fleet.speed[0])))
+
+    def course_reference(self) -> float:
+        """The course (rad) that a zero first action makes good with ``action="course"`` in the present state:
+        the route segment's course, or the stack's nominal course (``NavConfig.course_reference``)."""
+        world = self._require_world()
+        if self.config.course_reference == "route":
+            return float(self.navigation.guidance.course)
+        fleet = world.fleet
+        v = world.velocity[0]
+        cog = course_over_ground(float(fleet.heading[0]), float(v[0]), float(v[1]))
+        return self.navigation.nominal(fleet.position[0], cog)[0]
+
+    def commands_to_action(self, rudder: float, speed: float) -> np.ndarray:
+        """Inverse of :meth:`action_to_commands` (clipped to the action box); rudder interface only.
+
+        :raises ValueError: with ``action="course"``, where a rudder command is not an action (use
+            :meth:`course_to_action`).
+        """
+        if self.config.action != "rudder":
+            raise ValueError(f"commands_to_action: this env's action interface is {self.config.action!r}: its "
+                             "first action component is a course, not a rudder command; a controller that commands "
+                             "the rudder (ORCA, DWA, the route follower, hold-course) drives the env made with "
+                             "action='rudder', the COLREGs expert drives both (course_to_action)")
+        p = self.own_params
+        return np.clip(np.array([rudder / p.delta_max, self._speed_action(speed)], dtype=np.float32), -1.0, 1.0)
+
+    def course_to_action(self, course: float, speed: float) -> np.ndarray:
+        """The action of a course over ground (rad) and a speed command (m/s) with ``action="course"`` (clipped to
+        the action box: a course farther than ``course_range`` from :meth:`course_reference` saturates).
+
+        :raises ValueError: with ``action="rudder"``.
+        """
+        if self.config.action != "course":
+            raise ValueError(f"course_to_action: this env's action interface is {self.config.action!r} (make it "
+                             "with action='course' to command courses)")
+        offset = float(wrap_to_pi(course - self.course_reference())) / self.config.course_range
+        return np.clip(np.array([offset, self._speed_action(speed)], dtype=np.float32), -1.0, 1.0)
 
     def _require_world(self) -> World:
         if self.world is None:
@@ -403,7 +493,8 @@ class ColregsNavEnv(gym.Env):
         self.world, self.scenario_spec, self.guidance = world, spec, guidance
         route_length = _polyline_length(self.navigation.route)
         self.time_limit = spec.time_limit or cfg.time_limit_factor * route_length / cruise + cfg.time_limit_margin
-        self._speed_cmd_frac = float(self.commands_to_action(0.0, spec.own_ship.speed)[1])
+        self._speed_cmd_frac = float(np.clip(np.float32(self._speed_action(spec.own_ship.speed)), -1.0, 1.0))
+        self._heading_controller = HeadingController(world.params[0])
         obs = self._builder.reset(self._frame())
         self._reference = RoleReference(world.n_targets)
         self._reference.update(world.roles, float(world.fleet.cog[0]), float(world.fleet.speed[0]))

@@ -211,6 +211,40 @@ class NavigationStack:
         role-agnostic)."""
         return None if self.duties is None else self.duties.manoeuvre
 
+    def nominal(self, position: np.ndarray, fallback_course: float, lookahead: float | None = None
+                ) -> tuple[float, float]:
+        """The motion the ship's duties ask for: (course over ground in rad, speed as a fraction of the cruise
+        speed).
+
+        The active manoeuvre's course and speed while there is one; otherwise the line-of-sight course to the
+        route point ``lookahead`` m beyond the ship's progress, at the cruise speed. This is the nominal behaviour
+        of the COLREGs expert and the reference of the ``action="course"`` interface of the env.
+
+        :param position: (2,) the ship's (north, east), m.
+        :param fallback_course: returned as the course when the ship is on its aim point (rad).
+        :param lookahead: line-of-sight distance (m); default ``role_aware.los_lookahead``.
+        """
+        m = self.manoeuvre
+        if m is not None:
+            return m.course, m.speed_factor
+        return self.line_of_sight_course(position, fallback_course, lookahead), 1.0
+
+    def line_of_sight_course(self, position: np.ndarray, fallback_course: float, lookahead: float | None = None
+                             ) -> float:
+        """The course (rad) to the route point ``lookahead`` m beyond the ship's progress along the route.
+
+        :param position: (2,) the ship's (north, east), m.
+        :param fallback_course: returned when the ship is on that point (rad).
+        :param lookahead: line-of-sight distance (m); default ``role_aware.los_lookahead``.
+        """
+        dist = self.config.role_aware.los_lookahead if lookahead is None else lookahead
+        g = self.guidance
+        aim = lookahead_point(self._require().route, g.along_track if g is not None else 0.0, dist)
+        d = aim - position
+        if math.hypot(float(d[0]), float(d[1])) < 1e-6:
+            return fallback_course
+        return math.atan2(float(d[1]), float(d[0]))
+
     @property
     def route(self) -> np.ndarray:
         """(k, 2) the current global route."""
@@ -308,9 +342,7 @@ class NavigationStack:
         """Line-of-sight course to the route point ``los_lookahead`` m ahead of the ship's progress."""
         if self.guidance is None:
             return fallback
-        aim = lookahead_point(self._require().route, self.guidance.along_track, self.config.role_aware.los_lookahead)
-        d = aim - pos
-        return math.atan2(float(d[1]), float(d[0])) if math.hypot(float(d[0]), float(d[1])) > 1e-6 else fallback
+        return self.line_of_sight_course(pos, fallback)
 
     def _guide(self, world: Any) -> Guidance:
         fleet, i = world.fleet, self.ship

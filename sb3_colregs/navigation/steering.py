@@ -31,6 +31,34 @@ from sb3_colregs.world.vessel import VesselParams
 
 #: Lower bound of the speed (fraction of U_ref) used to evaluate speed-scaled Nomoto constants.
 _MIN_SPEED_FRACTION = 0.1
+#: m/s: below this speed over ground the course is undefined, and a course command steers the heading instead.
+STILL_SPEED = 0.3
+
+
+def course_over_ground(heading: float, v_north: float, v_east: float) -> float:
+    """The course over ground (rad) of a ground velocity, or the heading when the ship is nearly still.
+
+    :param heading: ψ (rad), returned below :data:`STILL_SPEED`.
+    :param v_north: ground velocity north (m/s).
+    :param v_east: ground velocity east (m/s).
+    """
+    if math.hypot(v_north, v_east) > STILL_SPEED:
+        return math.atan2(v_east, v_north)
+    return heading
+
+
+def heading_for_course(course: float, heading: float, v_north: float, v_east: float) -> float:
+    """The heading command that makes good a course over ground: ψ + wrap(χ_c − χ), which keeps the present
+    drift angle χ − ψ (current, sideslip); the course itself when the ship is nearly still.
+
+    :param course: χ_c, the course over ground to make good (rad).
+    :param heading: ψ (rad).
+    :param v_north: ground velocity north (m/s).
+    :param v_east: ground velocity east (m/s).
+    """
+    if math.hypot(v_north, v_east) > STILL_SPEED:
+        return heading + float(wrap_to_pi(course - math.atan2(v_east, v_north)))
+    return course
 
 
 class HeadingController:

@@ -144,6 +144,7 @@ def train(config: TrainConfig, *, command: str | None = None) -> TrainResult:
             raise SetupError(f"could not create {config.env_id} with {env_kwargs}: {exc}") from exc
         (run_dir / "monitor").mkdir(exist_ok=True)
         model = _build_model(config, resolved, env, point)
+        _record_action_interface(model, env_kwargs, config.load is not None or point is not None)
         if config.save_replay_buffer:
             writer = BundleWriter(config_record(config, resolved.n_timesteps, resolved.n_envs), run_dir, {}, {},
                                   resumed_from=None if point is None else point.bundle)
@@ -257,6 +258,18 @@ def _build_model(config: TrainConfig, resolved: ResolvedModel, env: Any, point: 
         raise SetupError(f"invalid hyperparameters for {config.algo}: {exc}") from exc
     except RuntimeError as exc:  # torch: an unknown or unavailable device
         raise SetupError(f"device {config.device!r}: {exc}") from exc
+
+
+def _record_action_interface(model: Any, env_kwargs: dict[str, Any], loaded: bool) -> None:
+    """Store the env's action interface (``NavConfig.action``) on the model, so that it is saved in every
+    checkpoint and evaluation refuses an env that reads the actions otherwise; a loaded checkpoint must match."""
+    action = str(env_kwargs.get("action", "rudder"))
+    trained = getattr(model, "nav_action", "rudder")
+    if loaded and trained != action:
+        raise SetupError(f"the checkpoint was trained with action={trained!r}, the env has action={action!r} (the "
+                         "first action component would be read as another command); pass --env-kwargs with "
+                         f'"action": "{trained}"')
+    model.nav_action = action
 
 
 def _seed_with_demonstrations(model: Any, config: TrainConfig, env_kwargs: dict[str, Any]) -> dict[str, Any] | None:

@@ -1,0 +1,162 @@
+"""The ``action="course"`` interface of the ColregsNav env (``NavConfig.action``, ``course_reference``)."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import sb3_colregs  # noqa: F401  (registers the envs)
+from sb3_colregs.control import load_controller
+from sb3_colregs.control.base import SB3Controller
+from sb3_colregs.envs.nav import NavConfig
+from sb3_colregs.navigation.steering import HeadingController
+from sb3_colregs.units import wrap_to_pi
+
+_ROLE_AWARE = {"coordination": "role_aware", "observe_manoeuvre": True}
+# Crossing seed 0: the expert gives way to the starboard crosser between steps ~520 and ~780.
+_STEPS = 650
+
+
+def _expert_run(action: str, steps: int, **kwargs) -> tuple[np.ndarray, list[np.ndarray], object, object]:
+    env = gym.make("ColregsCrossing-v0", action=action, **_ROLE_AWARE, **kwargs)
+    expert = load_controller("colregs")
+    obs, _ = env.reset(seed=0)
+    expert.reset(env)
+    track, actions = [], []
+    for _ in range(steps):
+        a = expert.act(env, obs)
+        actions.append(a)
+        obs, _, terminated, truncated, _ = env.step(a)
+        track.append(env.unwrapped.world.fleet.position[0].copy())
+        assert not (terminated or truncated)
+    return np.array(track), actions, expert, env
+
+
+def test_the_expert_sails_the_same_track_through_either_interface():
+    # The rudder interface is the oracle: through the course interface the env's course loop must rebuild the
+    # expert's own rudder, so the tracks agree to the float32 rounding of the action (not bit for bit).
+    rudder_track, _, _, _ = _expert_run("rudder", _STEPS)
+    course_track, actions, _, _ = _expert_run("course", _STEPS)
+    assert np.abs(rudder_track - course_track).max() < 1e-3
+    a0 = np.array([a[0] for a in actions])
+    # The give-way leg is in the window: the expert's course left the route's by more than 30° (0.25 × 120°).
+    assert a0.max() > 0.25 and np.mean(np.abs(a0) < 1e-6) > 0.5
+
+
+def test_a_course_action_is_the_route_segment_course_plus_its_offset():
+    env = gym.make("ColregsCrossing-v0", action="course", **_ROLE_AWARE)
+    env.reset(seed=3)
+    u = env.unwrapped
+    env.step(np.array([0.0, 0.0], np.float32))
+    world, params = u.world, u.own_params
+    a0 = 0.3
+    course_cmd = u.navigation.guidance.course + a0 * (2 * math.pi / 3)
+    v = world.velocity[0]
+    cog = math.atan2(v[1], v[0])
+    heading = float(world.fleet.heading[0])
+    heading_cmd = heading + float(wrap_to_pi(course_cmd - cog))  # keep the drift angle
+    expected = float(HeadingController(params).rudder(heading_cmd, heading, float(world.fleet.yaw_rate[0]),
+                                                      float(world.fleet.speed[0])))
+    rudder, speed = u.action_to_commands(np.array([a0, 1.0]))
+    assert rudder == pytest.approx(expected, abs=1e-12)
+    assert speed == pytest.approx(params.U_max)
+    back = u.course_to_action(course_cmd, params.U_min)
+    assert back[0] == pytest.approx(a0, abs=1e-6) and back[1] == pytest.approx(-1.0)
+
+
+def test_a_constant_action_holds_a_course_where_a_constant_rudder_would_turn():
+    env = gym.make("ColregsCrossing-v0", action="course", **_ROLE_AWARE)
+    env.reset(seed=0)
+    u = env.unwrapped
+    a0 = 0.25  # 30° to starboard of the route segment
+    cogs, refs = [], []
+    for _ in range(90):  # the targets are still far, and the cross-track error (~210 m) not yet replanned
+        env.step(np.array([a0, 0.0], np.float32))
+        v = u.world.velocity[0]
+        cogs.append(math.atan2(v[1], v[0]))
+        refs.append(u.course_reference())
+    err = np.degrees(wrap_to_pi(np.array(cogs) - np.array(refs) - math.radians(30.0)))
+    # the heading loop is a first-order lag of τ_ψ = 7.6 s: settled after 40 s; then held within 0.1°
+    assert np.abs(err[40:]).max() < 0.1
+    # the same action on the rudder interface is a held 0.25 δ_max, which turns the ship on and on
+    rudder_env = gym.make("ColregsCrossing-v0", **_ROLE_AWARE)
+    rudder_env.reset(seed=0)
+    headings = []
+    for _ in range(90):
+        rudder_env.step(np.array([a0, 0.0], np.float32))
+        headings.append(float(rudder_env.unwrapped.world.fleet.heading[0]))
+    turned = np.unwrap(np.array(headings))
+    assert math.degrees(turned[-1] - turned[0]) > 150.0
+
+
+def test_the_nominal_reference_makes_the_expert_action_its_mpc_offset():
+    env = gym.make("ColregsCrossing-v0", action="course", course_reference="nominal", **_ROLE_AWARE)
+    expert = load_controller("colregs")
+    obs, _ = env.reset(seed=0)
+    expert.reset(env)
+    for _ in range(300):
+        a = expert.act(env, obs)
+        d = expert.last_decision
+        assert a[0] == pytest.approx(float(d.offsets[d.index]) / (2 * math.pi / 3), abs=1e-6)
+        obs, *_ = env.step(a)
+
+
+@pytest.mark.parametrize(("kwargs", "match"), [
+    ({"action": "heading"}, "NavConfig.action must be one of"),
+    ({"action": "course", "course_range": 0.0}, "course_range must be a number in"),
+    ({"action": "course", "course_range": 4.0}, "course_range must be a number in"),
+    ({"action": "course", "course_reference": "goal"}, "course_reference must be one of"),
+])
+def test_bad_interface_options_are_refused(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        NavConfig(**kwargs)
+
+
+def test_a_rudder_controller_on_the_course_interface_is_refused_by_name():
+    env = gym.make("ColregsCrossing-v0", action="course")
+    obs, _ = env.reset(seed=0)
+    orca = load_controller("orca")
+    orca.reset(env)
+    with pytest.raises(ValueError, match=r"action interface is 'course'.*ORCA, DWA"):
+        orca.act(env, obs)
+    rudder_env = gym.make("ColregsCrossing-v0")
+    rudder_env.reset(seed=0)
+    with pytest.raises(ValueError, match="action='course' to command courses"):
+        rudder_env.unwrapped.course_to_action(0.0, 3.0)
+
+
+class _Model:
+    """What SB3Controller reads of a model: the spaces and the recorded action interface."""
+
+    def __init__(self, env, nav_action=None):
+        self.observation_space, self.action_space = env.observation_space, env.action_space
+        if nav_action is not None:
+            self.nav_action = nav_action
+
+
+def test_a_model_is_refused_on_an_env_with_another_action_interface():
+    course_env = gym.make("ColregsCrossing-v0", action="course")
+    rudder_env = gym.make("ColregsCrossing-v0")
+    with pytest.raises(ValueError, match=r"trained with action='rudder'.*--opt action=rudder"):
+        SB3Controller(_Model(course_env), course_env)  # no attribute: a checkpoint from before the option
+    with pytest.raises(ValueError, match="trained with action='course'"):
+        SB3Controller(_Model(rudder_env, "course"), rudder_env)
+    SB3Controller(_Model(course_env, "course"), course_env)
+
+
+def test_the_action_interface_is_saved_in_the_checkpoint(tmp_path):
+    from stable_baselines3 import SAC
+
+    from sb3_colregs.training.errors import SetupError
+    from sb3_colregs.training.recipe import _record_action_interface
+
+    model = SAC("MlpPolicy", "Pendulum-v1", buffer_size=10, learning_starts=0)
+    _record_action_interface(model, {"action": "course"}, loaded=False)
+    model.save(tmp_path / "m.zip")
+    loaded = SAC.load(tmp_path / "m.zip", buffer_size=1)
+    assert loaded.nav_action == "course"
+    with pytest.raises(SetupError, match="trained with action='course', the env has action='rudder'"):
+        _record_action_interface(loaded, {}, loaded=True)
