@@ -35,15 +35,17 @@ def _expert_run(action: str, steps: int, **kwargs) -> tuple[np.ndarray, list[np.
     return np.array(track), actions, expert, env
 
 
-def test_the_expert_sails_the_same_track_through_either_interface():
+@pytest.mark.parametrize("scale", ["linear", "square"])
+def test_the_expert_sails_the_same_track_through_either_interface(scale):
     # The rudder interface is the oracle: through the course interface the env's course loop must rebuild the
     # expert's own rudder, so the tracks agree to the float32 rounding of the action (not bit for bit).
     rudder_track, _, _, _ = _expert_run("rudder", _STEPS)
-    course_track, actions, _, _ = _expert_run("course", _STEPS)
+    course_track, actions, _, _ = _expert_run("course", _STEPS, course_scale=scale)
     assert np.abs(rudder_track - course_track).max() < 1e-3
     a0 = np.array([a[0] for a in actions])
-    # The give-way leg is in the window: the expert's course left the route's by more than 30° (0.25 × 120°).
-    assert a0.max() > 0.25 and np.mean(np.abs(a0) < 1e-6) > 0.5
+    # The give-way leg is in the window: the expert's course left the route's by more than 30° (a = 0.25 × 120°
+    # linear, a = 0.5 square).
+    assert a0.max() > (0.25 if scale == "linear" else 0.5) and np.mean(np.abs(a0) < 1e-3) > 0.5
 
 
 def test_a_course_action_is_the_route_segment_course_plus_its_offset():
@@ -65,6 +67,20 @@ def test_a_course_action_is_the_route_segment_course_plus_its_offset():
     assert speed == pytest.approx(params.U_max)
     back = u.course_to_action(course_cmd, params.U_min)
     assert back[0] == pytest.approx(a0, abs=1e-6) and back[1] == pytest.approx(-1.0)
+
+
+def test_the_square_scale_maps_an_action_to_range_times_its_signed_square():
+    env = gym.make("ColregsCrossing-v0", action="course", course_scale="square", **_ROLE_AWARE)
+    env.reset(seed=3)
+    u = env.unwrapped
+    route = u.navigation.guidance.course
+    linear = gym.make("ColregsCrossing-v0", action="course", **_ROLE_AWARE)
+    linear.reset(seed=3)  # the same state: the course loop's rudder for a linear action of a·|a| is the oracle
+    for a0 in (-0.6, -0.05, 0.0, 0.05, 0.6):
+        expected = linear.unwrapped.action_to_commands(np.array([a0 * abs(a0), 0.0]))
+        assert u.action_to_commands(np.array([a0, 0.0])) == pytest.approx(expected, abs=1e-12)
+        back = u.course_to_action(route + a0 * abs(a0) * (2 * math.pi / 3), 3.0)
+        assert back[0] == pytest.approx(a0, abs=1e-6)
 
 
 def test_a_constant_action_holds_a_course_where_a_constant_rudder_would_turn():
@@ -109,6 +125,7 @@ def test_the_nominal_reference_makes_the_expert_action_its_mpc_offset():
     ({"action": "course", "course_range": 0.0}, "course_range must be a number in"),
     ({"action": "course", "course_range": 4.0}, "course_range must be a number in"),
     ({"action": "course", "course_reference": "goal"}, "course_reference must be one of"),
+    ({"action": "course", "course_scale": "cubic"}, "course_scale must be one of"),
 ])
 def test_bad_interface_options_are_refused(kwargs, match):
     with pytest.raises(ValueError, match=match):

@@ -40,6 +40,8 @@ OBSERVATIONS: tuple[str, ...] = ("ground_truth", "fused")
 ACTION_INTERFACES: tuple[str, ...] = ("rudder", "course")
 #: Values of ``NavConfig.course_reference``.
 COURSE_REFERENCES: tuple[str, ...] = ("route", "nominal")
+#: Values of ``NavConfig.course_scale``.
+COURSE_SCALES: tuple[str, ...] = ("linear", "square")
 #: Length (m) a fused node gets when neither the camera nor AIS has classified its vessel.
 UNKNOWN_LENGTH = 20.0
 
@@ -100,6 +102,10 @@ class NavConfig:
         ``"nominal"``: the navigation stack's nominal course
         (:meth:`~sb3_colregs.navigation.NavigationStack.nominal`: the active COLREGs manoeuvre's, else the line
         of sight), so a zero action is the role-aware stack's own behaviour and the policy learns a residual.
+    :param course_scale: how the first action maps to the course offset: ``"linear"`` (``course_range`` × a) or
+        ``"square"`` (``course_range`` × a·|a|): the same range, with a resolution near the reference course that
+        grows with the offset, so that an action error of 0.03 near the route course is a 0.1° course error
+        instead of 3.6° (Rule 17's stand-on tolerance is 2°) and still about 4° in a 35° give-way alteration.
     """
 
     dt: float = 1.0
@@ -134,6 +140,7 @@ class NavConfig:
     action: str = "rudder"
     course_range: float = 2 * math.pi / 3
     course_reference: str = "route"
+    course_scale: str = "linear"
 
     def __post_init__(self) -> None:
         for name in ("dt", "land_range", "sensor_range", "goal_radius", "time_limit_factor", "risk_replan_time",
@@ -187,6 +194,8 @@ class NavConfig:
         if not (isinstance(self.course_range, (int, float)) and not isinstance(self.course_range, bool)
                 and 0.0 < self.course_range <= math.pi):
             raise ValueError(f"NavConfig.course_range must be a number in (0, pi] (rad), got {self.course_range!r}")
+        if self.course_scale not in COURSE_SCALES:
+            raise ValueError(f"NavConfig.course_scale must be one of {COURSE_SCALES}, got {self.course_scale!r}")
         if self.course_reference not in COURSE_REFERENCES:
             raise ValueError(f"NavConfig.course_reference must be one of {COURSE_REFERENCES}, got "
                              f"{self.course_reference!r}")
@@ -407,7 +416,8 @@ class ColregsNavEnv(gym.Env):
         """:meth:`action_to_commands` of an action already clipped to [−1, 1]², as two floats."""
         p = self.own_params
         if self.config.action == "course":
-            rudder = self._course_rudder(self.course_reference() + steer * self.config.course_range)
+            scaled = steer * abs(steer) if self.config.course_scale == "square" else steer
+            rudder = self._course_rudder(self.course_reference() + scaled * self.config.course_range)
         else:
             rudder = steer * p.delta_max
         return rudder, self._speed_command(speed)
@@ -466,6 +476,8 @@ class ColregsNavEnv(gym.Env):
             raise ValueError(f"course_to_action: this env's action interface is {self.config.action!r} (make it "
                              "with action='course' to command courses)")
         offset = float(wrap_to_pi(course - self.course_reference())) / self.config.course_range
+        if self.config.course_scale == "square":
+            offset = math.copysign(math.sqrt(min(abs(offset), 1.0)), offset)
         return np.clip(np.array([offset, self._speed_action(speed)], dtype=np.float32), -1.0, 1.0)
 
     def _require_world(self) -> World:
