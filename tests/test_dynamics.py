@@ -10,7 +10,7 @@ import pytest
 from scipy.linalg import expm
 from scipy.signal import cont2discrete, tf2ss
 
-from sb3_colregs.world.dynamics import VesselBatch
+from sb3_colregs.world.dynamics import VesselBatch, _param_arrays
 from sb3_colregs.world.vessel import MARINER, VESSEL_CLASSES, VIKNES_830, VesselParams, get_vessel_class
 
 # Linear test vessels: no turn-rate cap in reach, rudder at its command at once.
@@ -291,3 +291,38 @@ def test_a_copied_batch_moves_like_the_original_and_apart_from_it(how):
     np.testing.assert_array_equal(clone.position, batch.position)  # same commands: the same state, bit for bit
     np.testing.assert_array_equal(clone.heading, batch.heading)
     np.testing.assert_array_equal(clone.yaw_rate, batch.yaw_rate)
+
+
+@pytest.mark.parametrize("params", [VIKNES_830, MARINER], ids=lambda p: p.name)
+def test_clones_of_one_vessel_are_the_batch_of_separate_equal_vessels(params):
+    """``repeat`` builds the parameter arrays of m clones once (one VesselParams object for all): the same arrays, and
+    the same bits step after step, as a batch whose m vessels are separate (equal) parameter objects."""
+    m = 37
+    rng = np.random.default_rng(3)
+    kw = dict(north=rng.uniform(-100, 100, m), east=rng.uniform(-100, 100, m), heading=rng.uniform(-3, 3, m),
+              speed=rng.uniform(1.0, params.U_max, m))
+    shared = VesselBatch([params] * m, **kw)
+    separate = VesselBatch([dataclasses.replace(params) for _ in range(m)], **kw)
+    clones = shared.repeat(5, 3)
+    # the parameter arrays, and those derived from them for the step (the others are state and work buffers)
+    names = [*_param_arrays((params,)), "_K", "_p1", "_p2", "_b", "_cap", "_y_cap_factor", "_C1", "_C2", "_tau2"]
+    assert {"_lo", "_lim_avg", "_tau", "_K_ref", "_b_ref", "_scaled"} <= set(names)
+    for name in names:
+        a, b = getattr(shared, name), getattr(separate, name)
+        assert a.dtype == b.dtype and a.tobytes() == b.tobytes(), name
+        assert getattr(clones, name).shape[-1] == 3
+    for _ in range(50):
+        rudder = rng.uniform(-params.delta_max, params.delta_max, m)
+        speed = rng.uniform(0.0, params.U_max, m)
+        current = rng.uniform(-0.5, 0.5, (m, 2))
+        shared.step(rudder, speed, current, dt=2.0)
+        separate.step(rudder, speed, current, dt=2.0)
+        assert shared.get_state().tobytes() == separate.get_state().tobytes()
+    assert np.abs(shared.yaw_rate).max() > 0.5 * params.r_max  # some turned near or on the cap
+    # the compiled twins' view of a clone's model and state (VesselBatch.model_constants / integrator_state)
+    one = separate.repeat(7, 1)
+    const, state = one.model_constants(0), one.integrator_state(0)
+    assert const["rudder_hi"] == params.delta_max and const["speed_lo"] == params.U_min
+    assert const["p1_ref"] == 1.0 / params.T1 and const["scaled"] == float(params.speed_scaling)
+    assert state["heading"] == separate.heading[7] and state["on_cap"] == separate.get_state()[12 * m + 7]
+    assert state["ratio"] == separate.get_state()[11 * m + 7]

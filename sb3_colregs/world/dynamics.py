@@ -101,6 +101,44 @@ def _fast_max(a: np.ndarray) -> float:
     """Max of a small 1-D array (NaN is ignored, which the callers tolerate)."""
     return max(a.tolist()) if a.size <= _SMALL else float(a.max())
 
+
+def _param_arrays(params: Sequence[VesselParams]) -> dict[str, np.ndarray]:
+    """The per-vessel constants of :class:`VesselBatch` (attribute name → (n,) or (2, n) float64 array)."""
+
+    def arr(values: Sequence[float]) -> np.ndarray:
+        return np.array(values, dtype=np.float64)
+
+    def finite_rate(v: float) -> float:
+        return _RATE_INF if math.isinf(v) else v
+
+    out: dict[str, np.ndarray] = {"length": arr([p.length for p in params])}
+    out["_lo"] = np.stack([arr([-p.delta_max for p in params]), arr([p.U_min for p in params])])
+    out["_hi"] = np.stack([arr([p.delta_max for p in params]), arr([p.U_max for p in params])])
+    rudder_rate = arr([finite_rate(p.delta_rate_max) for p in params])
+    lim_pos = np.stack([rudder_rate, arr([finite_rate(p.accel_max) for p in params])])
+    lim_neg = np.stack([rudder_rate, arr([finite_rate(p.decel_max) for p in params])])
+    out["_lim_avg"] = 0.5 * (lim_pos + lim_neg)
+    out["_lim_dif"] = 0.5 * (lim_pos - lim_neg)
+    tau = np.stack([arr([max(p.T_delta, _TAU_MIN) for p in params]), arr([p.T_U for p in params])])
+    out["_tau"] = tau
+    out["_inv_tau"] = 1.0 / tau
+    # First-order models run as the exact pole-zero cancellation T2 = T3 = T1/2.
+    t2 = arr([p.T1 / 2 if p.is_first_order else p.T2 for p in params])
+    t3 = arr([p.T1 / 2 if p.is_first_order else p.T3 for p in params])
+    k_ref = arr([p.K for p in params])
+    p1_ref = 1.0 / arr([p.T1 for p in params])
+    p2_ref = 1.0 / t2
+    out["_K_ref"] = k_ref
+    out["_p1_ref"] = p1_ref
+    out["_p2_ref"] = p2_ref
+    out["_b_ref"] = k_ref * t3 * p1_ref * p2_ref  # K T3 / (T1 T2)
+    out["_t3p2"] = t3 * p2_ref  # T3/T2, invariant under speed scaling
+    out["_r_max"] = arr([p.r_max for p in params])
+    out["_inv_u_ref"] = 1.0 / arr([p.U_ref for p in params])
+    out["_scaled"] = np.array([p.speed_scaling for p in params], dtype=bool)
+    return out
+
+
 # Rows of the state matrix (one column per vessel).
 _N, _E, _PSI, _R, _Y, _DELTA, _U, _VN, _VE, _SOG, _COG, _KEY, _ON = range(13)
 _N_ROWS = 13
@@ -180,34 +218,16 @@ class VesselBatch:
     def _init_params(self, params: tuple[VesselParams, ...]) -> None:
         self.params = params
         self.n = len(params)
-
-        def arr(values: Sequence[float]) -> np.ndarray:
-            return np.array(values, dtype=np.float64)
-
-        def finite_rate(v: float) -> float:
-            return _RATE_INF if math.isinf(v) else v
-
-        self.length = arr([p.length for p in params])
-        self._lo = np.stack([arr([-p.delta_max for p in params]), arr([p.U_min for p in params])])
-        self._hi = np.stack([arr([p.delta_max for p in params]), arr([p.U_max for p in params])])
-        rudder_rate = arr([finite_rate(p.delta_rate_max) for p in params])
-        lim_pos = np.stack([rudder_rate, arr([finite_rate(p.accel_max) for p in params])])
-        lim_neg = np.stack([rudder_rate, arr([finite_rate(p.decel_max) for p in params])])
-        self._lim_avg = 0.5 * (lim_pos + lim_neg)
-        self._lim_dif = 0.5 * (lim_pos - lim_neg)
-        self._tau = np.stack([arr([max(p.T_delta, _TAU_MIN) for p in params]), arr([p.T_U for p in params])])
-        self._inv_tau = 1.0 / self._tau
-        # First-order models run as the exact pole-zero cancellation T2 = T3 = T1/2.
-        t2 = arr([p.T1 / 2 if p.is_first_order else p.T2 for p in params])
-        t3 = arr([p.T1 / 2 if p.is_first_order else p.T3 for p in params])
-        self._K_ref = arr([p.K for p in params])
-        self._p1_ref = 1.0 / arr([p.T1 for p in params])
-        self._p2_ref = 1.0 / t2
-        self._b_ref = self._K_ref * t3 * self._p1_ref * self._p2_ref  # K T3 / (T1 T2)
-        self._t3p2 = t3 * self._p2_ref  # T3/T2, invariant under speed scaling
-        self._r_max = arr([p.r_max for p in params])
-        self._inv_u_ref = 1.0 / arr([p.U_ref for p in params])
-        self._scaled = np.array([p.speed_scaling for p in params], dtype=bool)
+        p0 = params[0]
+        if self.n > 1 and all(p is p0 for p in params):
+            # n clones of one vessel (``repeat``: a DWA decision's ~400 rollouts): every per-vessel constant is
+            # elementwise in its own parameters, so it is computed once and repeated (the same values, without
+            # ~1.5 ms of per-vessel Python).
+            for name, value in _param_arrays((p0,)).items():
+                setattr(self, name, np.repeat(value, self.n, axis=-1))
+        else:
+            for name, value in _param_arrays(params).items():
+                setattr(self, name, value)
         self._any_scaled = bool(self._scaled.any())
 
     def _alloc(self) -> None:
@@ -386,6 +406,44 @@ class VesselBatch:
         i = index % self.n
         x = np.repeat(self._x[:, i:i + 1], m, axis=1)
         return self._from_state((self.params[i],) * m, x)
+
+    def model_constants(self, index: int) -> dict[str, float]:
+        """The constants that :meth:`step` integrates vessel ``index`` with, for a compiled twin of :meth:`step`
+        (:mod:`sb3_colregs.control._dwa_numba`), which must use these very values to reproduce it bit for bit.
+
+        Keys: the command limits ``rudder_lo``, ``rudder_hi``, ``speed_lo``, ``speed_hi``; per actuator
+        (``rudder_``, ``speed_``) the mean ``lim_avg`` and half difference ``lim_dif`` of the rate limits up and
+        down (an infinite rate as 1e12 per s), the time constant ``tau`` (a zero T_δ as 1e-12 s) and ``inv_tau``;
+        the Nomoto constants at U_ref ``K_ref``, ``p1_ref`` = 1/T1, ``p2_ref`` = 1/T2, ``b_ref`` = K T3/(T1 T2),
+        ``t3p2`` = T3/T2 (a first-order model as T2 = T3 = T1/2); ``r_max``, ``inv_u_ref`` = 1/U_ref, and
+        ``scaled`` (1.0 with speed scaling, else 0.0).
+
+        :param index: row of the vessel (negative counts from the end).
+        :return: name → value.
+        """
+        i = index % self.n
+        out = {}
+        for k, actuator in enumerate(("rudder", "speed")):
+            for name, arr in (("lo", self._lo), ("hi", self._hi), ("lim_avg", self._lim_avg),
+                              ("lim_dif", self._lim_dif), ("tau", self._tau), ("inv_tau", self._inv_tau)):
+                out[f"{actuator}_{name}"] = float(arr[k, i])
+        for name in ("K_ref", "p1_ref", "p2_ref", "b_ref", "t3p2", "r_max", "inv_u_ref"):
+            out[name] = float(getattr(self, f"_{name}")[i])
+        out["scaled"] = 1.0 if self._scaled[i] else 0.0
+        return out
+
+    def integrator_state(self, index: int) -> dict[str, float]:
+        """The full integration state of vessel ``index`` by name (for a compiled twin of :meth:`step`, as
+        :meth:`model_constants`): ``north``, ``east``, ``heading``, ``yaw_rate``, ``y`` (the second yaw state),
+        ``rudder``, ``speed``, ``ratio`` (the speed ratio the yaw coefficients were last evaluated at) and
+        ``on_cap`` (±1 while on the turn-rate cap, else 0).
+
+        :param index: row of the vessel (negative counts from the end).
+        :return: name → value.
+        """
+        col = self._x[:, index % self.n].tolist()
+        return {"north": col[_N], "east": col[_E], "heading": col[_PSI], "yaw_rate": col[_R], "y": col[_Y],
+                "rudder": col[_DELTA], "speed": col[_U], "ratio": col[_KEY], "on_cap": col[_ON]}
 
     # ------------------------------------------------------------------ integration
     def step(
