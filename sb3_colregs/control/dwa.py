@@ -41,21 +41,62 @@ along the active COLREGs manoeuvre's course over ground (same distance ahead of 
 speed is the manoeuvre's, while one is active (``NavigationStack.manoeuvre``); the window, rollouts and
 admissibility stay the safety layer.
 
-The rollouts (2 s steps, so 30 vectorised steps of ~400 clones for the Viknes, plus one land query) take ~10 ms
-per decision in numpy (`benchmarks/bench_controllers.py`).
+*Backends.* The rollouts (2 s steps, so 30 steps of ~400 clones for the Viknes, plus one land query) run either in
+numpy (``backend="python"``: ``VesselBatch.repeat(0, M)`` stepped as one batch, the heading hold and the clearances
+vectorised; the oracle) or compiled (``backend="numba"``: :mod:`sb3_colregs.control._dwa_numba`, the same arithmetic
+clone by clone, with each speed command's surge and, without speed scaling, each rudder command's heading track
+integrated once; the same decisions bit for bit, ``tests/test_dwa_numba.py``). ``backend="auto"`` (the default
+through ``dstar_lite.default_backend()``, so ``dstar_lite.set_default_backend("python")`` switches it off with the
+other compiled kernels) compiles unless numba cannot be imported, its ``exp``/``sin``/… differ from numpy's ufuncs on
+the machine (checked once per process: numpy's own AVX-512 loops), or the current has vortices (the kernel has a
+uniform current only). Measured on the 5-ship crossing with ``python benchmarks/bench_controllers.py --controllers
+dwa --backend python numba`` (2 × 600 decisions, a 2-core machine with both cores busy with other jobs, load ~2.9):
+median 6.7 ms per decision in numpy, 0.63 ms compiled (10.6x); a role-aware crossing episode (1,772 decisions) costs
+1.4 s of DWA decisions instead of 13 s.
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
+from types import ModuleType
 
 import numpy as np
 
 from sb3_colregs.control.base import ClassicalController
 from sb3_colregs.navigation.manoeuvre import Manoeuvre
 from sb3_colregs.navigation.steering import HeadingController, lookahead_point
+from sb3_colregs.planning import dstar_lite
 from sb3_colregs.world.vessel import VesselParams
+
+#: Backends of :class:`DWAPlanner` (module docstring): as ``dstar_lite.BACKENDS``.
+BACKENDS: tuple[str, ...] = dstar_lite.BACKENDS
+# The kernel module once imported and checked, or the reason it cannot be used (one attempt per process).
+_kernel: ModuleType | str | None = None
+
+
+def _rollout_kernel(required: bool) -> ModuleType | None:
+    """:mod:`._dwa_numba`, or None (with a warning unless numba is merely missing) when it cannot give the numpy
+    path's bits here; ``required`` (``backend="numba"``) raises instead."""
+    global _kernel
+    if _kernel is None:
+        try:
+            # Imported on first use: numba's import costs ~0.5 s in every process.
+            from sb3_colregs.control import _dwa_numba
+        except ImportError as err:
+            _kernel = f"numba failed to import ({err})"
+        else:
+            _kernel = _dwa_numba if _dwa_numba.libm_matches_numpy() else (
+                "numba's exp/expm1/log/sin/cos differ from numpy's ufuncs on this machine (numpy's own SIMD loops)")
+            if isinstance(_kernel, str):
+                warnings.warn(f"{_kernel}: the DWA runs its numpy rollouts, whose decisions the compiled ones would "
+                              "not reproduce bit for bit", RuntimeWarning, stacklevel=3)
+    if isinstance(_kernel, ModuleType):
+        return _kernel
+    if required:
+        raise ImportError(f"DWAPlanner(backend='numba'): {_kernel}; use backend='python' or 'auto'")
+    return None
 
 
 @dataclass(frozen=True)
@@ -158,9 +199,17 @@ class DWAPlanner:
     :param params: own-ship parameters.
     :param dt: decision period in s (the width of the dynamic window), > 0.
     :param config: settings (defaults if None).
+    :param backend: ``"auto"`` (the compiled rollouts where they reproduce numpy's, else numpy), ``"numba"``
+        (compiled, or ``ImportError``) or ``"python"`` (numpy, the oracle); None: ``dstar_lite.default_backend()``
+        (module docstring).
     """
 
-    def __init__(self, params: VesselParams, dt: float = 1.0, config: DWAConfig | None = None) -> None:
+    def __init__(self, params: VesselParams, dt: float = 1.0, config: DWAConfig | None = None,
+                 backend: str | None = None) -> None:
+        if backend is None:
+            backend = dstar_lite.default_backend()
+        if backend not in BACKENDS:
+            raise ValueError(f"backend: must be one of {BACKENDS}, got {backend!r}")
         if not isinstance(params, VesselParams):
             raise ValueError(f"params: must be a VesselParams, got {type(params).__name__}")
         if not (math.isfinite(dt) and dt > 0):
@@ -179,6 +228,18 @@ class DWAPlanner:
         self._land_rows = np.arange(cfg.land_stride - 1, self.n_steps, cfg.land_stride)
         if self._land_rows.size == 0 or self._land_rows[-1] != self.n_steps - 1:
             self._land_rows = np.append(self._land_rows, self.n_steps - 1)
+        # A flag, not the module: a planner stays picklable (the module is the process's, ``_kernel``).
+        self._compiled = backend != "python" and _rollout_kernel(required=backend == "numba") is not None
+        hc = self.heading_controller
+        self._ctrl = np.array([params.K, t_eq, params.r_max, 1.0 if params.speed_scaling else 0.0, params.U_ref,
+                               hc.tau_r, hc.tau_psi, params.delta_max])
+        # The model constants of the own ship's clones, per fleet (its VesselBatch's values, read once an episode).
+        self._const: tuple[object, np.ndarray] | None = None
+
+    @property
+    def backend(self) -> str:
+        """The backend that runs the rollouts: ``"numba"`` or ``"python"``."""
+        return "numba" if self._compiled else "python"
 
     def window(self, rudder: float, speed: float, cruise_speed: float) -> tuple[np.ndarray, np.ndarray]:
         """Candidate commands reachable within one decision period (module docstring, item 1).
@@ -188,6 +249,11 @@ class DWAPlanner:
         :param cruise_speed: preferred speed (m/s).
         :return: (M,) rudder and (M,) speed commands, starboard-most rudder first.
         """
+        rud, spd = self._window_axes(rudder, speed, cruise_speed)
+        return np.repeat(rud, spd.size), np.tile(spd, rud.size)
+
+    def _window_axes(self, rudder: float, speed: float, cruise_speed: float) -> tuple[np.ndarray, np.ndarray]:
+        """The window's rudder values (starboard-most first) and speed values (increasing), whose grid it is."""
         p, cfg, dt = self.params, self.config, self.dt
         r_lo, r_hi = max(-p.delta_max, rudder - p.delta_rate_max * dt), min(p.delta_max, rudder + p.delta_rate_max * dt)
         u_lo, u_hi = max(p.U_min, speed - p.decel_max * dt), min(p.U_max, speed + p.accel_max * dt)
@@ -202,7 +268,7 @@ class DWAPlanner:
             spd = np.array([min(max(cruise_speed, u_lo), u_hi)])
         extra_u = [v for v in (cruise_speed, speed) if u_lo <= v <= u_hi]
         spd = np.unique(np.concatenate([spd, extra_u]))
-        return np.repeat(rud, spd.size), np.tile(spd, rud.size)
+        return np.ascontiguousarray(rud), spd
 
     def plan(self, world, aim: np.ndarray, cruise_speed: float, previous_rudder: float | None = None,  # type: ignore[no-untyped-def]
              goal: bool = False) -> DWAPlan:
@@ -219,28 +285,15 @@ class DWAPlanner:
         cfg, p = self.config, self.params
         fleet = world.fleet
         rudder0 = float(fleet.rudder[0])
-        rud, spd = self.window(rudder0, float(fleet.speed[0]), cruise_speed)
-        m = rud.size
-        clones = fleet.repeat(0, m)
-        pos = np.empty((self.n_steps, m, 2))
-        current = world.current
-        uniform = None if current.vortices else np.broadcast_to(np.asarray(current.uniform, float), (m, 2)).copy()
-        still = current.is_zero
-        cmd = rud
-        hold = None
-        h = cfg.rollout_dt
-        ctrl = self.heading_controller
-        for k in range(self.n_steps):
-            if k == self.commit_steps:
-                hold = clones.heading.copy()
-            if hold is not None:
-                cmd = ctrl.rudder(hold, clones.heading, clones.yaw_rate, clones.speed)
-            cur = None if still else (uniform if uniform is not None else current.velocity(clones.position))
-            clones.step(cmd, spd, cur, h)
-            pos[k, :, 0] = clones.north
-            pos[k, :, 1] = clones.east
-
-        vessel_clear = self._vessel_clearance(world, pos)
+        rud_axis, spd_axis = self._window_axes(rudder0, float(fleet.speed[0]), cruise_speed)
+        rud, spd = np.repeat(rud_axis, spd_axis.size), np.tile(spd_axis, rud_axis.size)
+        # (a planner unpickled where the kernel cannot be used falls back to numpy as well)
+        nb = _rollout_kernel(required=False) if self._compiled and not world.current.vortices else None
+        if nb is not None:
+            pos, heading, vessel_clear = self._rollouts_compiled(nb, world, rud_axis, spd_axis)
+        else:
+            pos, heading = self._rollouts(world, rud, spd)
+            vessel_clear = self._vessel_clearance(world, pos)
         land_clear = self._land_clearance(world, pos)
         admissible = (vessel_clear >= cfg.vessel_margin) & (land_clear >= cfg.land_margin)
 
@@ -251,7 +304,7 @@ class DWAPlanner:
         else:
             end = pos[-1]
             bearing = np.arctan2(aim[1] - end[:, 1], aim[0] - end[:, 0])
-            heading_term = 0.5 * (1.0 + np.cos(bearing - clones.heading))
+            heading_term = 0.5 * (1.0 + np.cos(bearing - heading))
         clear_term = np.minimum((vessel_clear - cfg.vessel_margin) / cfg.vessel_clearance_cap,
                                 (land_clear - cfg.land_margin) / cfg.land_clearance_cap)
         clear_term = np.clip(clear_term, 0.0, 1.0)
@@ -270,6 +323,53 @@ class DWAPlanner:
             positions=pos, times=self.times, vessel_clearance=vessel_clear, land_clearance=land_clear,
             admissible=admissible, score=score, aim=np.asarray(aim, dtype=np.float64),
         )
+
+    def _rollouts(self, world, rud: np.ndarray, spd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # type: ignore[no-untyped-def]
+        """The numpy rollouts (the oracle of the compiled ones): (S, M, 2) positions and (M,) final headings."""
+        m = rud.size
+        clones = world.fleet.repeat(0, m)
+        pos = np.empty((self.n_steps, m, 2))
+        current = world.current
+        uniform = None if current.vortices else np.broadcast_to(np.asarray(current.uniform, float), (m, 2)).copy()
+        still = current.is_zero
+        cmd = rud
+        hold = None
+        h = self.config.rollout_dt
+        ctrl = self.heading_controller
+        for k in range(self.n_steps):
+            if k == self.commit_steps:
+                hold = clones.heading.copy()
+            if hold is not None:
+                cmd = ctrl.rudder(hold, clones.heading, clones.yaw_rate, clones.speed)
+            cur = None if still else (uniform if uniform is not None else current.velocity(clones.position))
+            clones.step(cmd, spd, cur, h)
+            pos[k, :, 0] = clones.north
+            pos[k, :, 1] = clones.east
+        return pos, clones.heading
+
+    def _rollouts_compiled(self, nb: ModuleType, world, rud: np.ndarray,  # type: ignore[no-untyped-def]
+                           spd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`_rollouts` and :meth:`_vessel_clearance` of the grid ``rud × spd`` (the window's axes) in one call
+        of the numba kernel ``nb`` (uniform or no current only): positions, final headings, vessel clearances."""
+        fleet = world.fleet
+        if self._const is None or self._const[0] is not fleet:
+            consts = fleet.model_constants(0)
+            self._const = (fleet, np.array([consts[name] for name in nb.CONSTANT_NAMES]))
+        state = fleet.integrator_state(0)
+        m = rud.size * spd.size
+        pos = np.empty((self.n_steps, m, 2))
+        heading = np.empty(m)
+        clear = np.empty(m)
+        if world.n_targets:
+            pred = world.fleet.position[1:][None] + self.times[:, None, None] * world.velocity[1:][None]
+            contact = np.asarray(world.collision_distance, dtype=np.float64)
+        else:
+            pred, contact = np.empty((self.n_steps, 0, 2)), np.empty(0)
+        cur_n, cur_e = world.current.uniform
+        nb.rollout(np.array([state[name] for name in nb.STATE_NAMES]), self._const[1], rud, spd, float(cur_n),
+                   float(cur_e), not world.current.is_zero, float(self.config.rollout_dt), int(self.commit_steps),
+                   self._ctrl, pred, contact, pos, heading, clear)
+        return pos, heading, clear
 
     def _vessel_clearance(self, world, pos: np.ndarray) -> np.ndarray:  # type: ignore[no-untyped-def]
         """(M,) min over steps and targets of range to the constant-velocity prediction minus contact distance."""
@@ -302,21 +402,26 @@ class DWAController(ClassicalController):
     """D* Lite guidance + :class:`DWAPlanner` (module docstring).
 
     :param config: settings (defaults if None).
+    :param backend: the planner's rollout backend (:class:`DWAPlanner`); None: ``dstar_lite.default_backend()`` when
+        each episode's planner is built.
     """
 
     name = "dwa"
 
-    def __init__(self, config: DWAConfig | None = None) -> None:
+    def __init__(self, config: DWAConfig | None = None, backend: str | None = None) -> None:
         self.config = config if config is not None else DWAConfig()
         if not isinstance(self.config, DWAConfig):
             raise ValueError(f"config: must be a DWAConfig, got {type(self.config).__name__}")
+        if backend is not None and backend not in BACKENDS:
+            raise ValueError(f"backend: must be one of {BACKENDS}, got {backend!r}")
+        self.backend = backend
         super().__init__(self.config.cruise_speed)
         self.planner: DWAPlanner | None = None
         self.last_plan: DWAPlan | None = None
         self._prev_rudder: float | None = None
 
     def setup(self, params, dt: float) -> None:  # type: ignore[no-untyped-def]
-        self.planner = DWAPlanner(params, dt, self.config)
+        self.planner = DWAPlanner(params, dt, self.config, self.backend)
         self.last_plan = None
         self._prev_rudder = None
 
