@@ -35,11 +35,15 @@ def _expert_run(action: str, steps: int, **kwargs) -> tuple[np.ndarray, list[np.
     return np.array(track), actions, expert, env
 
 
+@pytest.fixture(scope="module")
+def rudder_track() -> np.ndarray:
+    return _expert_run("rudder", _STEPS)[0]
+
+
 @pytest.mark.parametrize("scale", ["linear", "square"])
-def test_the_expert_sails_the_same_track_through_either_interface(scale):
+def test_the_expert_sails_the_same_track_through_either_interface(scale, rudder_track):
     # The rudder interface is the oracle: through the course interface the env's course loop must rebuild the
     # expert's own rudder, so the tracks agree to the float32 rounding of the action (not bit for bit).
-    rudder_track, _, _, _ = _expert_run("rudder", _STEPS)
     course_track, actions, _, _ = _expert_run("course", _STEPS, course_scale=scale)
     assert np.abs(rudder_track - course_track).max() < 1e-3
     a0 = np.array([a[0] for a in actions])
