@@ -152,20 +152,28 @@ def test_a_rudder_controller_on_the_course_interface_is_refused_by_name():
 class _Model:
     """What SB3Controller reads of a model: the spaces and the recorded action interface."""
 
-    def __init__(self, env, nav_action=None):
+    def __init__(self, env, interface=None):
         self.observation_space, self.action_space = env.observation_space, env.action_space
-        if nav_action is not None:
-            self.nav_action = nav_action
+        if interface is not None:
+            self.nav_action_interface = interface
+
+
+_SQUARE = {"action": "course", "course_range": 2 * math.pi / 3, "course_reference": "route", "course_scale": "square"}
 
 
 def test_a_model_is_refused_on_an_env_with_another_action_interface():
     course_env = gym.make("ColregsCrossing-v0", action="course")
+    square_env = gym.make("ColregsCrossing-v0", action="course", course_scale="square")
     rudder_env = gym.make("ColregsCrossing-v0")
-    with pytest.raises(ValueError, match=r"trained with action='rudder'.*--opt action=rudder"):
-        SB3Controller(_Model(course_env), course_env)  # no attribute: a checkpoint from before the option
-    with pytest.raises(ValueError, match="trained with action='course'"):
-        SB3Controller(_Model(rudder_env, "course"), rudder_env)
-    SB3Controller(_Model(course_env, "course"), course_env)
+    rudder_record = r"trained with the action interface \{'action': 'rudder'\}.*--opt action=rudder"
+    with pytest.raises(ValueError, match=rudder_record):
+        SB3Controller(_Model(course_env), course_env)  # no record: a checkpoint from before the option
+    with pytest.raises(ValueError, match="--opt course_scale=square"):
+        SB3Controller(_Model(course_env, _SQUARE), course_env)  # the same action, another scale
+    with pytest.raises(ValueError, match="trained with the action interface"):
+        SB3Controller(_Model(rudder_env, _SQUARE), rudder_env)
+    SB3Controller(_Model(square_env, _SQUARE), square_env)
+    SB3Controller(_Model(rudder_env, {"action": "rudder"}), rudder_env)
 
 
 def test_the_action_interface_is_saved_in_the_checkpoint(tmp_path):
@@ -175,9 +183,11 @@ def test_the_action_interface_is_saved_in_the_checkpoint(tmp_path):
     from sb3_colregs.training.recipe import _record_action_interface
 
     model = SAC("MlpPolicy", "Pendulum-v1", buffer_size=10, learning_starts=0)
-    _record_action_interface(model, {"action": "course"}, loaded=False)
+    _record_action_interface(model, {"action": "course", "course_scale": "square", "window": 4}, loaded=False)
     model.save(tmp_path / "m.zip")
     loaded = SAC.load(tmp_path / "m.zip", buffer_size=1)
-    assert loaded.nav_action == "course"
-    with pytest.raises(SetupError, match="trained with action='course', the env has action='rudder'"):
-        _record_action_interface(loaded, {}, loaded=True)
+    assert loaded.nav_action_interface == _SQUARE
+    with pytest.raises(SetupError, match="trained with the action interface"):
+        _record_action_interface(loaded, {"action": "course"}, loaded=True)
+    with pytest.raises(SetupError, match=r"--env-kwargs: NavConfig\.course_scale must be one of"):
+        _record_action_interface(model, {"action": "course", "course_scale": "cube"}, loaded=False)

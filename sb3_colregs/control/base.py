@@ -109,7 +109,7 @@ class SB3Controller(Controller):
         of ``observation="fused"``): they are dropped before ``predict``.
     :param name: name in tables (default the model's class name in lower case).
     :raises ValueError: the spaces do not match, or the model was trained on another action interface
-        (``nav_action``, saved by ``sb3_colregs.train``; absent: the rudder).
+        (:func:`~sb3_colregs.envs.nav.model_action_interface`; absent: the rudder).
     """
 
     def __init__(self, model: Any, env: Any, name: str | None = None) -> None:
@@ -142,11 +142,16 @@ class SB3Controller(Controller):
                 f"{env_space} (nor its flattened form {_flat_shape(env_space)}); was it trained on another env "
                 "or another NavConfig (window, max_vessels, n_lookahead, n_sectors)?"
             )
-        trained, driven = getattr(model, "nav_action", "rudder"), getattr(env.unwrapped, "action_interface", "rudder")
+        from sb3_colregs.envs.nav import NavConfig, action_interface, model_action_interface
+
+        trained = model_action_interface(model)
+        config = getattr(env.unwrapped, "config", None)
+        driven = action_interface(config) if isinstance(config, NavConfig) else {"action": "rudder"}
         if trained != driven:
-            raise ValueError(f"{self.name}: the model was trained with action={trained!r}, the env has "
-                             f"action={driven!r} (its first action component would be read as another command); "
-                             f"make the env with action={trained!r} (--opt action={trained})")
+            opts = " ".join(f"--opt {k}={v}" for k, v in trained.items())
+            raise ValueError(f"{self.name}: the model was trained with the action interface {trained}, the env has "
+                             f"{driven} (its actions would be read as other commands); make the env with those "
+                             f"options ({opts})")
         a_model, a_env = model.action_space, env.action_space
         if getattr(a_model, "shape", None) != getattr(a_env, "shape", None):
             raise ValueError(f"{self.name}: the model's action space {a_model} does not match the env's {a_env}")

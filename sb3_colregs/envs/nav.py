@@ -234,6 +234,29 @@ class NavConfig:
         )
 
 
+#: The NavConfig fields that say how an action is read (what a checkpoint records, ``action_interface``).
+ACTION_INTERFACE_FIELDS: tuple[str, ...] = ("action", "course_range", "course_reference", "course_scale")
+
+
+def action_interface(config: NavConfig) -> dict[str, Any]:
+    """How the env reads an action: ``{"action": "rudder"}``, or with ``action="course"`` also its range (rad),
+    reference and scale. Training stores it on the model (``nav_action_interface``, saved in the zip), and
+    evaluation refuses a model on an env that reads actions otherwise.
+
+    :param config: the env's options.
+    """
+    if config.action == "rudder":
+        return {"action": "rudder"}
+    return {name: getattr(config, name) for name in ACTION_INTERFACE_FIELDS}
+
+
+def model_action_interface(model: Any) -> dict[str, Any]:
+    """The action interface a model was trained with (``nav_action_interface``); a model without one (trained
+    before the option existed, or outside ``sb3_colregs.train``) commands the rudder."""
+    recorded = getattr(model, "nav_action_interface", None)
+    return dict(recorded) if isinstance(recorded, Mapping) else {"action": "rudder"}
+
+
 class ColregsNavEnv(gym.Env):
     """COLREGs-compliant navigation of an own ship (a Viknes 830 USV by default) among islands and traffic.
 

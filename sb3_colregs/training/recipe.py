@@ -261,15 +261,21 @@ def _build_model(config: TrainConfig, resolved: ResolvedModel, env: Any, point: 
 
 
 def _record_action_interface(model: Any, env_kwargs: dict[str, Any], loaded: bool) -> None:
-    """Store the env's action interface (``NavConfig.action``) on the model, so that it is saved in every
-    checkpoint and evaluation refuses an env that reads the actions otherwise; a loaded checkpoint must match."""
-    action = str(env_kwargs.get("action", "rudder"))
-    trained = getattr(model, "nav_action", "rudder")
-    if loaded and trained != action:
-        raise SetupError(f"the checkpoint was trained with action={trained!r}, the env has action={action!r} (the "
-                         "first action component would be read as another command); pass --env-kwargs with "
-                         f'"action": "{trained}"')
-    model.nav_action = action
+    """Store how the env reads actions (:func:`~sb3_colregs.envs.nav.action_interface`) on the model, so that it
+    is saved in every checkpoint and evaluation refuses an env that reads the actions otherwise; a loaded checkpoint
+    must match the env."""
+    from sb3_colregs.envs.nav import ACTION_INTERFACE_FIELDS, NavConfig, action_interface, model_action_interface
+
+    try:
+        interface = action_interface(NavConfig(**{k: env_kwargs[k] for k in ACTION_INTERFACE_FIELDS
+                                                  if k in env_kwargs}))
+    except ValueError as exc:
+        raise SetupError(f"--env-kwargs: {exc}") from exc
+    trained = model_action_interface(model)
+    if loaded and trained != interface:
+        raise SetupError(f"the checkpoint was trained with the action interface {trained}, the env has {interface} "
+                         "(its actions would be read as other commands); pass those options in --env-kwargs")
+    model.nav_action_interface = interface
 
 
 def _seed_with_demonstrations(model: Any, config: TrainConfig, env_kwargs: dict[str, Any]) -> dict[str, Any] | None:
