@@ -101,15 +101,42 @@ def test_stage2_policy_passes_an_imazu_case_that_stage1_collides_in():
 
 
 def test_the_colregs_checkpoint_loads_with_plain_sac_on_the_role_aware_stack():
-    """``tesac_colregs_cpu`` sees the role-aware manoeuvre: its card names the env options it needs."""
+    """``tesac_colregs_cpu`` sees the role-aware manoeuvre and commands courses: its card names the env options it
+    needs, and the checkpoint records the same action interface."""
+    from stable_baselines3 import SAC
+
+    from sb3_colregs.envs.nav import NavConfig, action_interface, model_action_interface
+
     c = card("tesac_colregs_cpu")
-    assert c["env_kwargs"] == {"coordination": "role_aware", "observe_manoeuvre": True}
+    assert c["env_kwargs"] == {"coordination": "role_aware", "observe_manoeuvre": True, "action": "course",
+                               "course_scale": "square"}
     assert c["train_command"].startswith("python -m sb3_colregs.train --algo tesac")
     assert (ROOT / c["train_command"].split("--hyperparams ")[1].split()[0]).is_file()
-    # Its held-out evaluation is below the stage cards' 100 episodes
-    # (docs/results.md, "TE-SAC on the role-aware stack"): the card says how many episodes of which suite, and the
-    # counts add up.
+    model = SAC.load(checkpoint_path("tesac_colregs_cpu"), buffer_size=1, device="cpu")
+    assert model_action_interface(model) == action_interface(NavConfig(**c["env_kwargs"]))
+    # the card says how many episodes of which suite, and the counts add up
     suites = c["eval_suites"]
     assert set(suites) == {"ColregsCrossing-v0", "ColregsImazu-v0"}
     assert c["eval_episodes"] == sum(s["episodes"] for s in suites.values())
     _assert_plain_sac_acts_as_tesac("tesac_colregs_cpu", gym.make("ColregsCrossing-v0", **c["env_kwargs"]))
+
+
+def test_the_colregs_checkpoint_stands_on_for_the_port_side_crosser():
+    """Crossing seed 0, episode 0 of the harness: the own ship stands on for the ship crossing from port and must keep
+    course within the scorer's 2° (Rule 17), the failure of the previous rudder checkpoint in every one of its 500
+    crossing episodes (docs/results.md). Judged by the COLREGs scorer itself."""
+    from stable_baselines3 import SAC
+
+    c = card("tesac_colregs_cpu")
+    model = SAC.load(checkpoint_path("tesac_colregs_cpu"), buffer_size=1, device="cpu")
+    env = gym.make("ColregsCrossing-v0", **c["env_kwargs"])
+    obs, _ = env.reset(seed=episode_seed(0, 0))
+    done, info = False, {}
+    while not done:
+        action, _ = model.predict(obs, deterministic=True)
+        obs, _, terminated, truncated, info = env.step(action)
+        done = terminated or truncated
+    metrics = info["episode_metrics"]
+    assert metrics["success"] and not metrics["collision"]
+    stand_on = [e for e in metrics["encounters"] if e["role"] == "CROSSING_STAND_ON"]
+    assert len(stand_on) == 1 and stand_on[0]["compliant"], stand_on
