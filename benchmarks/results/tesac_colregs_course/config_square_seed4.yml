@@ -1,0 +1,116 @@
+command: 'python -m sb3_colregs.train --algo tesac --env ColregsNav-v0 --curriculum
+  --curriculum-start 3 --seed 4 --hyperparams hyperparams/tesac_demo.yml --n-timesteps
+  1 --demo-episodes 20 --demo-controller colregs --bc-steps 3000 --critic-warmup 3000
+  --bc-alpha 1.0 --learning-starts 1000 --eval-freq 0 --save-freq 0 --log-folder logs_sq
+  --env-kwargs {"coordination": "role_aware", "observe_manoeuvre": true, "reward":
+  {"compliance": "rules"}, "action": "course", "course_scale": "square"} --dagger-rounds
+  3 --dagger-episodes 10'
+algo: tesac
+env: ColregsNav-v0
+env_kwargs:
+  coordination: role_aware
+  observe_manoeuvre: true
+  reward:
+    compliance: rules
+  action: course
+  course_scale: square
+  scenario: random
+  scenario_kwargs:
+    max_targets: 3
+    route_length:
+    - 3000.0
+    - 4000.0
+    colregs_fraction: 0.5
+preset: cpu
+encoder: null
+seed: 4
+n_timesteps: 1
+n_envs: 1
+curriculum: true
+curriculum_start: 3
+load: null
+resumed_from: null
+save_replay_buffer: false
+demo_episodes: 20
+demo_controller: colregs
+bc_steps: 3000
+critic_warmup: 3000
+bc_alpha: 1.0
+bc_labels: executed
+bc_loss: nll
+dagger_rounds: 3
+dagger_episodes: 10
+dagger_beta: 0.5
+prioritized_replay: true
+obs_noise: 0.0
+obs_noise_kind: gaussian
+obs_noise_model: null
+demonstrations:
+  episodes: 20
+  transitions: 15276
+  success_rate: 1.0
+  extra_transitions: 0
+  controller: colregs
+  bc_steps: 3000
+  bc_loss_first: 1.8237781524658203
+  bc_loss_last: -0.9521619606018067
+  dagger:
+  - round: 1
+    beta: 0.5
+    episodes: 10
+    transitions: 7832
+    success_rate: 1.0
+    learner_share: 0.49604187946884576
+    label_gap:
+    - 0.09322362393140793
+    - 0.009607751853764057
+    bc_loss_last: -2.4124422764778135
+  - round: 2
+    beta: 0.25
+    episodes: 10
+    transitions: 7756
+    success_rate: 1.0
+    learner_share: 0.751031459515214
+    label_gap:
+    - 0.13137641549110413
+    - 0.013873379677534103
+    bc_loss_last: -2.940474548339844
+  - round: 3
+    beta: 0.125
+    episodes: 10
+    transitions: 8007
+    success_rate: 1.0
+    learner_share: 0.8796053453228425
+    label_gap:
+    - 0.10516662150621414
+    - 0.010020197369158268
+    bc_loss_last: -3.6088147830963133
+  critic_warmup: 3000
+  critic_loss_last: 3.272037709355354
+hyperparams_file: hyperparams/tesac_demo.yml
+model_kwargs:
+  learning_rate: 0.0001
+  gamma: 0.99
+  buffer_size: 300000
+  tau: 0.005
+  ent_coef: auto_0.01
+  batch_size: 64
+  learning_starts: 1000
+  train_freq: 2
+  gradient_steps: 1
+  prioritized_replay: true
+  target_entropy: -6.0
+  policy_kwargs: '{''features_extractor_class'': <class ''sb3_colregs.nn.extractor.TEFeaturesExtractor''>,
+    ''features_extractor_kwargs'': {''features_dim'': 64, ''encoder'': ''transformer'',
+    ''use_gnn'': True, ''gat_layers'': 2, ''gat_hidden'': 32, ''gat_heads'': 2, ''gat_out'':
+    32, ''gat_edge_values'': False, ''d_model'': 32, ''n_layers'': 1, ''ffn'': 64,
+    ''n_heads'': 2, ''dropout'': 0.0, ''rule_dim'': 8, ''ego_dim'': 16}, ''net_arch'':
+    [64, 64], ''use_sde'': False}'
+  bc_alpha: 1.0
+versions:
+  sb3_colregs: 0.1.0
+  stable_baselines3: 2.9.2
+  torch: 2.13.0+cpu
+  gymnasium: 1.4.0
+  numpy: 2.4.6
+  python: 3.11.7
