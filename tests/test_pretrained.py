@@ -138,5 +138,5 @@ def test_the_colregs_checkpoint_stands_on_for_the_port_side_crosser():
         done = terminated or truncated
     metrics = info["episode_metrics"]
     assert metrics["success"] and not metrics["collision"]
-    stand_on = [e for e in metrics["encounters"] if e["role"] == "CROSSING_STAND_ON"]
+    stand_on = [e for e in metrics["compliance"]["encounters"] if e["role"] == "CROSSING_STAND_ON"]
     assert len(stand_on) == 1 and stand_on[0]["compliant"], stand_on
