@@ -275,9 +275,10 @@ class ColregsNavEnv(gym.Env):
 
     ``Box(-1, 1, (2,), float32)``: ``[rudder command / δ_max, speed command]``, the speed command mapped
     linearly from [−1, 1] to [U_min, U_max] of the own ship. With ``action="course"`` the first component is a
-    course over ground instead, ``course_range`` × a from the navigation stack's nominal course (the COLREGs
-    manoeuvre's, else the route's line of sight), which the env's heading controller makes good. Out-of-range
-    values are clipped; a NaN or infinite action raises ``ValueError`` and leaves the env unchanged.
+    course over ground instead, ``course_range`` × a (× a·|a| with ``course_scale="square"``) from the route
+    segment's course (or, with ``course_reference="nominal"``, from the navigation stack's nominal course), which
+    the env's heading controller makes good. Out-of-range values are clipped; a NaN or infinite action raises
+    ``ValueError`` and leaves the env unchanged.
 
     ## Observation Space
 
