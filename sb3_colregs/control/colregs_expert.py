@@ -40,7 +40,7 @@ from sb3_colregs.colregs import ColregsConfig, Encounter
 from sb3_colregs.control.base import ClassicalController
 from sb3_colregs.control.sbmpc import MPCDecision, SBMPCConfig, ScenarioMPC
 from sb3_colregs.navigation import NavigationConfig, NavigationStack, RoleAwareConfig
-from sb3_colregs.navigation.steering import HeadingController, course_over_ground, heading_for_course
+from sb3_colregs.navigation.steering import HeadingController, course_over_ground
 from sb3_colregs.units import check_positive
 
 __all__ = ["ColregsExpert", "ColregsExpertConfig"]
@@ -160,7 +160,7 @@ class ColregsExpert(ClassicalController):
     def act(self, env: Any, obs: Any) -> np.ndarray:
         u = env.unwrapped
         rudder, speed = self.commands(u.world, None, 0.0)  # type: ignore[arg-type]
-        if getattr(u, "action_interface", "rudder") == "course":
+        if u.config.action == "course":
             # The chosen course itself, so that the env's course loop steers exactly as commands() did.
             return u.course_to_action(float(self.last_course), speed)
         return u.commands_to_action(rudder, speed)
@@ -189,8 +189,8 @@ class ColregsExpert(ClassicalController):
         decision = self._decide(world, stack, own, cog, float(fleet.speed[0]), current, nominal, nominal_speed)
         self.last_decision, self.last_course, self.last_nominal = decision, decision.course, (nominal, nominal_speed)
         self._last_offset = float(decision.offsets[decision.index])
-        heading_cmd = heading_for_course(decision.course, psi, float(vel[0]), float(vel[1]))
-        rudder = float(hc.rudder(heading_cmd, psi, float(fleet.yaw_rate[0]), float(fleet.speed[0])))
+        rudder = hc.course_rudder(decision.course, psi, float(fleet.yaw_rate[0]), float(fleet.speed[0]),
+                                  float(vel[0]), float(vel[1]))
         p = self.params
         return rudder, float(min(max(decision.speed, p.U_min), p.U_max))
 

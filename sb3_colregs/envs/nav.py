@@ -26,7 +26,7 @@ from sb3_colregs.envs.rule_reward import VerdictLedger, shaping
 from sb3_colregs.navigation import COORDINATIONS, NavigationConfig, NavigationStack, SensingConfig
 from sb3_colregs.navigation.channel import LOSS_MODELS
 from sb3_colregs.navigation.sensor_models import RadarConfig
-from sb3_colregs.navigation.steering import HeadingController, course_over_ground, heading_for_course
+from sb3_colregs.navigation.steering import HeadingController, course_over_ground
 from sb3_colregs.planning.coordinator import Coordinator, CoordinatorConfig, Guidance, UnreachableGoalError
 from sb3_colregs.scenarios import GENERATORS, generate
 from sb3_colregs.units import wrap_to_pi
@@ -426,11 +426,6 @@ class ColregsNavEnv(gym.Env):
         """Decision period in s."""
         return self.config.dt
 
-    @property
-    def action_interface(self) -> str:
-        """``NavConfig.action``: ``"rudder"`` or ``"course"``."""
-        return self.config.action
-
     def action_to_commands(self, action: np.ndarray) -> tuple[float, float]:
         """Map an action in [−1, 1]² to (rudder command in rad, speed command in m/s) in the present state."""
         a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
@@ -444,11 +439,7 @@ class ColregsNavEnv(gym.Env):
             rudder = self._course_rudder(self.course_reference() + scaled * self.config.course_range)
         else:
             rudder = steer * p.delta_max
-        return rudder, self._speed_command(speed)
-
-    def _speed_command(self, speed: float) -> float:
-        p = self.own_params
-        return p.U_min + 0.5 * (speed + 1.0) * (p.U_max - p.U_min)
+        return rudder, p.U_min + 0.5 * (speed + 1.0) * (p.U_max - p.U_min)
 
     def _speed_action(self, speed: float) -> float:
         p = self.own_params
@@ -460,10 +451,8 @@ class ColregsNavEnv(gym.Env):
         world = self._require_world()
         fleet = world.fleet
         v = world.velocity[0]
-        psi = float(fleet.heading[0])
-        heading_cmd = heading_for_course(course, psi, float(v[0]), float(v[1]))
-        return float(self._heading_controller.rudder(heading_cmd, psi, float(fleet.yaw_rate[0]),
-                                                     float(fleet.speed[0])))
+        return self._heading_controller.course_rudder(course, float(fleet.heading[0]), float(fleet.yaw_rate[0]),
+                                                      float(fleet.speed[0]), float(v[0]), float(v[1]))
 
     def course_reference(self) -> float:
         """The course (rad) that a zero first action makes good with ``action="course"`` in the present state:

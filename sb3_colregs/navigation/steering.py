@@ -124,6 +124,22 @@ class HeadingController:
         dmax = self.params.delta_max
         return np.clip(delta, -dmax, dmax)
 
+    def course_rudder(self, course: float, heading: float, yaw_rate: float, speed: float, v_north: float,
+                      v_east: float) -> float:
+        """The rudder command (rad) that makes good a course over ground: :meth:`rudder` of
+        :func:`heading_for_course`'s heading command (the course loop of the COLREGs expert and of the env's
+        ``action="course"``).
+
+        :param course: χ_c (rad).
+        :param heading: ψ (rad).
+        :param yaw_rate: r (rad/s).
+        :param speed: U through water (m/s).
+        :param v_north: ground velocity north (m/s).
+        :param v_east: ground velocity east (m/s).
+        """
+        heading_cmd = heading_for_course(course, heading, v_north, v_east)
+        return float(self.rudder(heading_cmd, heading, yaw_rate, speed))
+
 
 def lookahead_point(route: np.ndarray, along_track: float, distance: float) -> np.ndarray:
     """Point ``distance`` m further along the route than the own ship's progress (line-of-sight guidance).
