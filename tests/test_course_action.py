@@ -117,11 +117,16 @@ def test_the_nominal_reference_makes_the_expert_action_its_mpc_offset():
     expert = load_controller("colregs")
     obs, _ = env.reset(seed=0)
     expert.reset(env)
-    for _ in range(300):
+    u = env.unwrapped
+    apart = 0.0  # how far the nominal reference got from the route segment's course (the other reference)
+    for _ in range(_STEPS):
         a = expert.act(env, obs)
         d = expert.last_decision
         assert a[0] == pytest.approx(float(d.offsets[d.index]) / (2 * math.pi / 3), abs=1e-6)
+        apart = max(apart, abs(float(wrap_to_pi(u.course_reference() - u.navigation.guidance.course))))
         obs, *_ = env.step(a)
+    # the window holds the give-way leg, where the two references differ: the test tells them apart
+    assert math.degrees(apart) > 30.0
 
 
 @pytest.mark.parametrize(("kwargs", "match"), [
