@@ -8,16 +8,22 @@ success and collision rates with 95 % Wilson intervals, the pooled binary and co
 
 Groups (``--groups``):
 
-* ``sea``: sea state 0–3, ground-truth observation, for the COLREGs expert, ORCA and TE-SAC on crossing. Only
-  TE-SAC reads the sensors; the expert and ORCA read the true state, so for them only the waves change anything.
-* ``comm``: TE-SAC with ``observation=fused`` on the cells of :data:`COMM_CELLS` (sea state × packet loss ×
+* ``sea``: sea state 0–3, ground-truth observation, for the COLREGs expert, ORCA, the shipped TE-SAC and (with
+  ``--perturbed-model``) the noise-trained TE-SAC on crossing. Only TE-SAC reads the sensors; the expert and ORCA
+  read the true state, so for them only the waves change anything.
+* ``comm``: the shipped TE-SAC with ``observation=fused`` on the communication cells (sea state × packet loss ×
   latency; latency and loss act on the AIS reports of the fused observation only).
 * ``perturbed``: the same cells for a TE-SAC trained with observation noise (``--perturbed-model``).
-* ``imazu``: Imazu cases under sea state 3 (and 0 for comparison) for the expert, ORCA and TE-SAC.
+* ``imazu``: Imazu cases under sea state 3 (and 0 for comparison) for the same controllers as ``sea``.
+
+Every controller runs on the same navigation stack (``--coordination``, default ``role_aware``, the stack of the
+headline COLREGs table), and TE-SAC on the env options its checkpoint was trained with (``--tesac-opts``, default
+the ``env_kwargs`` of the shipped checkpoint's card; the noise-trained model is trained by the same recipe, so it
+takes the same options).
 
 Usage::
 
-    python benchmarks/robustness.py --out benchmarks/results/robustness --jobs 3
+    python benchmarks/robustness.py --out benchmarks/results/robustness_colregs --jobs 2
     python benchmarks/robustness.py --out benchmarks/results/robustness --groups perturbed \\
         --perturbed-model runs/robust/tesac_noise.zip
     python benchmarks/robustness.py --out benchmarks/results/robustness --table-only
@@ -36,15 +42,25 @@ from pathlib import Path
 from typing import Any
 
 from sb3_colregs.envs.metrics import pooled_compliance_rate, pooled_compliance_score
+from sb3_colregs.pretrained import card
 from sb3_colregs.teams.metrics import wilson_interval
 
-SHIPPED_TESAC = "sb3_colregs/pretrained/tesac_dynamic_cpu.zip"
+SHIPPED_NAME = "tesac_colregs_cpu"
+SHIPPED_TESAC = f"sb3_colregs/pretrained/{SHIPPED_NAME}.zip"
 
-#: (sea_state, packet_loss, latency_s) of the communication cells: the full 2 × 3 × 3 grid is 18 cells; the
-#: default is its diagonal and corners plus the paper's single-factor Table 7 cells (latency alone, loss alone).
-COMM_CELLS_FULL: tuple[tuple[int, float, float], ...] = tuple(
-    (s, p, lat) for s in (0, 3) for p in (0.0, 0.05, 0.10) for lat in (0.0, 0.1, 0.2)
-)
+#: The paper's Table 7 levels of packet loss and latency.
+PACKET_LOSSES: tuple[float, ...] = (0.0, 0.05, 0.10)
+LATENCIES_S: tuple[float, ...] = (0.0, 0.1, 0.2)
+
+
+def full_comm_grid(sea_states: tuple[int, ...] = (0, 3)) -> tuple[tuple[int, float, float], ...]:
+    """(sea_state, packet_loss, latency_s) of the full communication grid at these sea states (9 cells each)."""
+    return tuple((s, p, lat) for s in sea_states for p in PACKET_LOSSES for lat in LATENCIES_S)
+
+
+#: The full grid at sea states 0 and 3 (18 cells); the default subset below is its diagonal and corners plus the
+#: paper's single-factor Table 7 cells (latency alone, loss alone).
+COMM_CELLS_FULL: tuple[tuple[int, float, float], ...] = full_comm_grid((0, 3))
 COMM_CELLS: tuple[tuple[int, float, float], ...] = (
     (0, 0.0, 0.0),
     (0, 0.0, 0.1),
@@ -113,6 +129,11 @@ def _comm_name(prefix: str, sea: int, loss: float, latency: float) -> str:
     return f"{prefix}_fused_s{sea}_p{round(loss * 100):02d}_l{round(latency * 1000):03d}"
 
 
+def shipped_tesac_opts() -> dict[str, Any]:
+    """The env options of the shipped TE-SAC checkpoint (its card's ``env_kwargs``)."""
+    return dict(card(SHIPPED_NAME)["env_kwargs"])
+
+
 def build_grid(
     groups: list[str],
     seeds: tuple[int, ...],
@@ -122,39 +143,56 @@ def build_grid(
     comm_cells: tuple[tuple[int, float, float], ...] = COMM_CELLS,
     sea_states: tuple[int, ...] = (0, 3, 1, 2),
     imazu_sea_states: tuple[int, ...] = (3, 0),
+    tesac_model: str = SHIPPED_TESAC,
+    tesac_opts: dict[str, Any] | None = None,
+    coordination: str | None = "role_aware",
 ) -> list[Cell]:
     """The cells of the requested groups, most important first (the run order).
 
-    :raises ValueError: for an unknown group, or ``perturbed`` without a model.
+    :param tesac_model: the shipped TE-SAC zip of the ``sea``, ``comm`` and ``imazu`` groups.
+    :param tesac_opts: env options of both TE-SAC models (default :func:`shipped_tesac_opts`).
+    :param coordination: the navigation stack of every cell (``coordination`` env option; None: the env's
+        default). A TE-SAC option of the same name must agree.
+    :raises ValueError: for an unknown group, ``perturbed`` without a model, or a TE-SAC option that contradicts
+        ``coordination``.
     """
     unknown = set(groups) - {"sea", "comm", "perturbed", "imazu"}
     if unknown:
         raise ValueError(f"groups: unknown {sorted(unknown)}")
+    if "perturbed" in groups and perturbed_model is None:
+        raise ValueError("perturbed_model: the 'perturbed' group needs --perturbed-model")
+    stack = {} if coordination is None else {"coordination": coordination}
+    learned = dict(shipped_tesac_opts() if tesac_opts is None else tesac_opts)
+    if stack and learned.get("coordination", coordination) != coordination:
+        raise ValueError(f"tesac_opts: coordination={learned['coordination']!r} contradicts the grid's "
+                         f"coordination={coordination!r}")
+    learned = {**stack, **learned}
     crossing = "ColregsCrossing-v0"
     cells: list[Cell] = []
-    classical = [("colregs", "colregs", None), ("orca", "orca", None), ("tesac", "tesac", SHIPPED_TESAC)]
+    controllers: list[tuple[str, str, str | None, dict[str, Any]]] = [
+        ("colregs", "colregs", None, stack), ("orca", "orca", None, stack), ("tesac", "tesac", tesac_model, learned)]
+    if perturbed_model is not None:
+        controllers.append(("tesac", "tesacnoise", perturbed_model, learned))
+    labels = {"tesacnoise": "tesac noise-trained"}
     if "sea" in groups:
         for sea in sea_states:
-            for kind, label, model in classical:
-                opts = {"sea_state": sea}
-                cells.append(Cell(f"sea_{label}_s{sea}", "sea", kind, label, model, crossing, opts, seeds, episodes))
-    if "comm" in groups:
+            for kind, name, model, opts in controllers:
+                cells.append(Cell(f"sea_{name}_s{sea}", "sea", kind, labels.get(name, name), model, crossing,
+                                  {**opts, "sea_state": sea}, seeds, episodes))
+    fused_groups = [("comm", "tesac", "tesac (fused)", tesac_model), ("perturbed", "tesacnoise",
+                                                                       "tesac noise-trained (fused)", perturbed_model)]
+    for group, prefix, label, model in fused_groups:
+        if group not in groups:
+            continue
         for sea, loss, lat in comm_cells:
-            opts = {"observation": "fused", "sea_state": sea, "packet_loss": loss, "latency_s": lat}
-            cells.append(Cell(_comm_name("tesac", sea, loss, lat), "comm", "tesac", "tesac (fused)", SHIPPED_TESAC,
-                              crossing, opts, seeds, episodes))
-    if "perturbed" in groups:
-        if perturbed_model is None:
-            raise ValueError("perturbed_model: the 'perturbed' group needs --perturbed-model")
-        for sea, loss, lat in comm_cells:
-            opts = {"observation": "fused", "sea_state": sea, "packet_loss": loss, "latency_s": lat}
-            cells.append(Cell(_comm_name("tesacnoise", sea, loss, lat), "perturbed", "tesac",
-                              "tesac noise-trained (fused)", perturbed_model, crossing, opts, seeds, episodes))
+            opts = {**learned, "observation": "fused", "sea_state": sea, "packet_loss": loss, "latency_s": lat}
+            cells.append(Cell(_comm_name(prefix, sea, loss, lat), group, "tesac", label, model, crossing, opts,
+                              seeds, episodes))
     if "imazu" in groups:
         for sea in imazu_sea_states:
-            for kind, label, model in classical:
-                cells.append(Cell(f"imazu_{label}_s{sea}", "imazu", kind, label, model, "ColregsImazu-v0",
-                                  {"sea_state": sea}, (300,), 1, imazu_cases))
+            for kind, name, model, opts in controllers:
+                cells.append(Cell(f"imazu_{name}_s{sea}", "imazu", kind, labels.get(name, name), model,
+                                  "ColregsImazu-v0", {**opts, "sea_state": sea}, (300,), 1, imazu_cases))
     return cells
 
 
@@ -266,54 +304,128 @@ def markdown(rows: list[dict[str, Any]]) -> str:
     return text
 
 
+#: The factors of the communication grid: (name in the table, option key, format of a level).
+FACTORS: tuple[tuple[str, str, str], ...] = (
+    ("sea state", "sea_state", "{:.0f}"),
+    ("packet loss", "packet_loss", "{:.0%}"),
+    ("latency", "latency_s", "{:.1f} s"),
+)
+
+
+def marginal_rows(cells: list[Cell], episodes: dict[str, list[dict[str, Any]]]) -> list[dict[str, Any]]:
+    """Each level of each factor of the fused groups, pooled over the cells that have it (every other factor).
+
+    The cells share their evaluation seeds, so a pooled level holds more episodes but not more distinct
+    scenarios; the rows compare levels on the same scenarios (paired), they are not independent samples.
+
+    :param cells: the grid's cells.
+    :param episodes: each cell's episode records by cell name.
+    :return: one :func:`summarise` row per (group, factor, level) with ``factor``, ``level`` and ``cells`` added.
+    """
+    rows = []
+    for group in ("comm", "perturbed"):
+        members = [c for c in cells if c.group == group and episodes.get(c.name)]
+        for factor, key, _ in FACTORS:
+            for level in sorted({c.opts[key] for c in members}):
+                at = [c for c in members if c.opts[key] == level]
+                pooled = [e for c in at for e in episodes[c.name]]
+                proxy = Cell(f"{group}_{key}_{level}", group, "tesac", at[0].label, at[0].model, at[0].env,
+                             {key: level}, at[0].seeds, at[0].episodes)
+                rows.append({**summarise(proxy, pooled), "factor": factor, "level": level, "cells": len(at)})
+    return rows
+
+
+def marginal_markdown(rows: list[dict[str, Any]]) -> str:
+    """The pooled factor levels (:func:`marginal_rows`) as markdown."""
+    if not rows:
+        return ""
+    fmt = {name: f for name, _, f in FACTORS}
+    lines = [
+        f"| {r['controller']} | {r['factor']} | {fmt[r['factor']].format(r['level'])} | {r['cells']} "
+        f"| {r['episodes']} | {_ci(r, 'success')} | {_ci(r, 'collisions')} | {r['encounters']} "
+        f"| {_pct(r['compliance_rate'])} | {_pct(r['compliance_score'])} | {r['min_range_m_mean']:.0f} m |"
+        for r in rows
+    ]
+    return (
+        "\n## Each factor's levels, pooled over the other factors (cells share their seeds: paired, not "
+        "independent)\n\n| policy | factor | level | cells | episodes | success [95 % CI] | collisions [95 % CI] "
+        "| encounters | compliance (binary) | compliance (score) | mean min range |\n"
+        "|---|---|---|---:|---:|---|---|---:|---:|---:|---:|\n" + "\n".join(lines) + "\n"
+    )
+
+
 def write_tables(cells: list[Cell], root: Path) -> list[dict[str, Any]]:
-    """Summarise every cell with episodes and write ``robustness.md`` / ``robustness.json`` in ``root``."""
+    """Summarise every cell with episodes and write ``robustness.md`` / ``robustness.json`` in ``root``
+    (the cells, then the pooled factor levels of :func:`marginal_rows`)."""
+    episodes = {c.name: _episodes(root / c.name) for c in cells}
     rows = []
     for c in cells:
-        row = summarise(c, _episodes(root / c.name))
+        row = summarise(c, episodes[c.name])
         row["complete"] = (root / c.name / "results.json").exists()  # else an interrupted cell: fewer episodes
         rows.append(row)
     rows = [r for r in rows if r["episodes"]]
+    pooled = marginal_rows(cells, episodes)
     root.mkdir(parents=True, exist_ok=True)
-    (root / "robustness.json").write_text(json.dumps(rows, indent=1))
-    (root / "robustness.md").write_text(markdown(rows))
+    (root / "robustness.json").write_text(json.dumps({"cells": rows, "factor_levels": pooled}, indent=1))
+    (root / "robustness.md").write_text(markdown(rows) + marginal_markdown(pooled))
     return rows
 
 
 def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--out", type=Path, default=Path("benchmarks/results/robustness"))
+    p.add_argument("--out", type=Path, default=Path("benchmarks/results/robustness_colregs"))
     p.add_argument("--groups", nargs="+", default=["sea", "comm", "imazu"])
     p.add_argument("--seeds", type=int, nargs="+", default=[300, 301, 302], help="held-out crossing seeds")
     p.add_argument("--episodes", type=int, default=1, help="episodes per seed")
     p.add_argument("--imazu-cases", type=int, nargs="+", default=[1, 2, 3, 4])
+    p.add_argument("--tesac-model", default=SHIPPED_TESAC, help="the TE-SAC zip (default: the shipped one)")
+    p.add_argument("--tesac-opts", type=json.loads, default=None,
+                   help="JSON env options of both TE-SAC models (default: the shipped card's env_kwargs)")
+    p.add_argument("--coordination", default="role_aware",
+                   help="navigation stack of every cell (coordination env option); 'default' keeps the env's")
     p.add_argument("--perturbed-model", default=None, help="TE-SAC zip trained with --obs-noise")
-    p.add_argument("--full-comm", action="store_true", help="all 18 communication cells, not the subset")
+    p.add_argument("--full-comm", action="store_true",
+                   help="all 9 loss × latency cells at each --comm-sea-states, not the default subset")
+    p.add_argument("--comm-sea-states", type=int, nargs="+", default=[0, 3],
+                   help="sea states of the --full-comm grid")
     p.add_argument("--sea-states", type=int, nargs="+", default=[0, 3, 1, 2])
     p.add_argument("--imazu-sea-states", type=int, nargs="+", default=[3, 0])
     p.add_argument("--jobs", type=int, default=1, help="cells run in parallel")
     p.add_argument("--only", nargs="+", default=None, help="run only the cells of these names")
     p.add_argument("--table-only", action="store_true", help="rebuild the tables from existing cells")
     args = p.parse_args(argv)
+    if args.tesac_opts is not None and not isinstance(args.tesac_opts, dict):
+        p.error(f"--tesac-opts must be a JSON object, got {args.tesac_opts!r}")
     all_groups = ["sea", "comm", "imazu"] + (["perturbed"] if args.perturbed_model else [])
-    comm = COMM_CELLS_FULL if args.full_comm else COMM_CELLS
+    comm = full_comm_grid(tuple(args.comm_sea_states)) if args.full_comm else COMM_CELLS
     seeds = tuple(args.seeds)
     common = dict(seeds=seeds, episodes=args.episodes, imazu_cases=tuple(args.imazu_cases),
                   perturbed_model=args.perturbed_model, comm_cells=comm, sea_states=tuple(args.sea_states),
-                  imazu_sea_states=tuple(args.imazu_sea_states))
-    if not args.table_only:
+                  imazu_sea_states=tuple(args.imazu_sea_states), tesac_model=args.tesac_model,
+                  tesac_opts=args.tesac_opts,
+                  coordination=None if args.coordination == "default" else args.coordination)
+    try:
         cells = build_grid(args.groups, **common)
+    except ValueError as err:
+        p.error(str(err))
+    if not args.table_only:
         if args.only:
+            unknown = set(args.only) - {c.name for c in cells}
+            if unknown:
+                p.error(f"--only: no cell named {sorted(unknown)} in --groups {args.groups}")
             cells = [c for c in cells if c.name in set(args.only)]
         with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
             for line in pool.map(lambda c: run_cell(c, args.out), cells):
                 print(line, flush=True)
     # The table covers every group with results, so separate invocations (e.g. 'perturbed' later) combine.
-    table = {**common, "sea_states": (0, 1, 2, 3), "imazu_sea_states": (3, 0), "comm_cells": COMM_CELLS_FULL}
+    table = {**common, "sea_states": (0, 1, 2, 3), "imazu_sea_states": (3, 0),
+             "comm_cells": full_comm_grid((0, 1, 2, 3))}
     table_cells = build_grid(all_groups, **table)
     if not args.perturbed_model:  # still list noise-trained cells that an earlier invocation wrote
+        known = {c.name for c in table_cells}
         table_cells += [
-            c for c in build_grid(["perturbed"], **{**table, "perturbed_model": "?"}) if (args.out / c.name).exists()
+            c for c in build_grid(["perturbed"], **{**table, "perturbed_model": "?"})
+            if c.name not in known and (args.out / c.name).exists()
         ]
     rows = write_tables(table_cells, args.out)
     print(markdown(rows))

@@ -63,6 +63,49 @@ def test_comm_subset_holds_the_table7_cells_and_full_grid_is_18():
     assert all(c.opts["observation"] == "fused" and c.controller == "tesac" for c in fused)
 
 
+def test_every_cell_runs_on_the_role_aware_stack_and_tesac_on_its_cards_options():
+    card = json.loads((ROOT / "sb3_colregs" / "pretrained" / f"{rb.SHIPPED_NAME}.json").read_text())
+    grid = rb.build_grid(["sea", "comm", "imazu", "perturbed"], (300,), 1, (1,), "noise.zip",
+                         comm_cells=rb.full_comm_grid((0, 1, 2, 3)))
+    assert all(c.opts["coordination"] == "role_aware" for c in grid)
+    learned = [c for c in grid if c.controller == "tesac"]
+    assert learned and all(c.opts.items() >= card["env_kwargs"].items() for c in learned)
+    assert all("action" not in c.opts for c in grid if c.controller != "tesac")
+    # The noise-trained model is in every group, next to the shipped one; the full grid is 4 × 3 × 3 per model.
+    assert {c.group for c in grid if c.model == "noise.zip"} == {"sea", "perturbed", "imazu"}
+    assert sum(c.group == "perturbed" for c in grid) == sum(c.group == "comm" for c in grid) == 36
+    assert all(c.model == rb.SHIPPED_TESAC for c in grid if c.group == "comm")
+
+
+def test_a_tesac_option_that_contradicts_the_stack_is_refused():
+    with pytest.raises(ValueError, match="coordination"):
+        rb.build_grid(["sea"], (300,), 1, (1,), None, tesac_opts={"coordination": "none"})
+    cells = rb.build_grid(["sea"], (300,), 1, (1,), None, tesac_opts={"action": "course"}, coordination=None)
+    assert all("coordination" not in c.opts for c in cells)
+
+
+def test_factor_levels_pool_the_episodes_of_every_cell_at_that_level():
+    cells = rb.build_grid(["comm"], (300,), 1, (1,), None, comm_cells=((0, 0.0, 0.0), (0, 0.05, 0.0), (3, 0.05, 0.1)))
+    by_name = {c.name: c for c in cells}
+    episodes = {
+        cells[0].name: [_episode(True, False, 2, 2, 1.0)],
+        cells[1].name: [_episode(True, False, 4, 1, 0.5), _episode(False, True, 1, 0, 0.0)],
+        cells[2].name: [_episode(False, False, 3, 3, 1.0)],
+    }
+    rows = {(r["factor"], r["level"]): r for r in rb.marginal_rows(list(by_name.values()), episodes)}
+    loss5 = rows[("packet loss", 0.05)]  # cells 1 and 2: 3 episodes, 8 encounters, 4 of them compliant
+    assert loss5["cells"] == 2 and loss5["episodes"] == 3 and loss5["success"] == 1 and loss5["collisions"] == 1
+    assert loss5["compliance_rate"] == pytest.approx(4 / 8)
+    assert loss5["compliance_score"] == pytest.approx((0.5 * 4 + 0.0 * 1 + 1.0 * 3) / 8)
+    sea0 = rows[("sea state", 0)]  # cells 0 and 1
+    assert sea0["episodes"] == 3 and sea0["compliance_rate"] == pytest.approx(3 / 7)
+    assert rows[("latency", 0.1)]["episodes"] == 1 and rows[("latency", 0.0)]["cells"] == 2
+    assert set(rows) == {("sea state", 0), ("sea state", 3), ("packet loss", 0.0), ("packet loss", 0.05),
+                         ("latency", 0.0), ("latency", 0.1)}
+    md = rb.marginal_markdown(list(rows.values()))
+    assert "| packet loss | 5% | 2 | 3 |" in md
+
+
 def test_bad_groups_raise():
     with pytest.raises(ValueError, match="groups"):
         rb.build_grid(["weather"], (300,), 1, (1,), None)
@@ -98,5 +141,18 @@ def test_existing_results_are_skipped_and_tables_written(tmp_path, monkeypatch):
     md = (tmp_path / "robustness.md").read_text()
     lo, hi = _wilson_by_roots(1, 2)
     assert f"1/2 [{100 * lo:.0f}, {100 * hi:.0f}]" in md and "sea 3" in md
-    assert json.loads((tmp_path / "robustness.json").read_text())[0]["episodes"] == 2
+    assert json.loads((tmp_path / "robustness.json").read_text())["cells"][0]["episodes"] == 2
     assert math.isclose(rows[0]["compliance_score"], 0.75)
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--only", "sea_nothing_s9"], "no cell named"),
+    (["--tesac-opts", "[1, 2]"], "JSON object"),
+    (["--tesac-opts", '{"coordination": "none"}'], "contradicts"),
+])
+def test_bad_arguments_are_refused_before_any_cell_runs(tmp_path, monkeypatch, capsys, argv, message):
+    monkeypatch.setattr(rb.subprocess, "run", lambda *a, **k: pytest.fail("no cell may run"))
+    with pytest.raises(SystemExit):
+        rb.main(["--out", str(tmp_path), *argv])
+    assert message in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())
