@@ -133,10 +133,11 @@ class EdgeGATLayer(nn.Module):
         w_full = th.cat(
             [self.proj.weight, th.einsum("hd,hdk->hk", self.a_src, w), th.einsum("hd,hdk->hk", self.a_dst, w)]
         )
-        proj = x @ w_full.t()
-        z = proj[..., : h * hd].reshape(g, n, h, hd).transpose(1, 2)  # (G, H, N, hd)
-        s_src = proj[:, :q, h * hd : h * hd + h].transpose(1, 2)  # (G, H, Q)
-        s_dst = proj[..., h * hd + h :].transpose(1, 2)  # (G, H, N)
+        # split, not three slices: its backward is one cat, not three zero-filled (G, N, H·hd + 2H) buffers
+        z, s_src, s_dst = (x @ w_full.t()).split([h * hd, h, h], dim=-1)
+        z = z.reshape(g, n, h, hd).transpose(1, 2)  # (G, H, N, hd)
+        s_src = s_src[:, :q].transpose(1, 2)  # (G, H, Q)
+        s_dst = s_dst.transpose(1, 2)  # (G, H, N)
         edges = edges[:, :q]
         bias = th.einsum("gije,eh->ghij", edges, self.edge_logit)
         logits = F.leaky_relu(s_src[..., :, None] + s_dst[..., None, :] + bias, self.negative_slope)

@@ -116,6 +116,9 @@ class FramePasses(SB3Passes):
         inputs: FrameInputs = self.actor_ext.prepare(union)
         self.obs_in, self.next_in, self.new_in = inputs.frames(slice(0, k)), inputs.frames(slice(1, k + 1)), \
             inputs.frames(slice(k, k + 1))
+        # obs feeds up to three extractor passes, each of which would copy its (B, k, N, N, 8) edge slice to fold
+        # batch and time: copy it once here.
+        self.obs_in = self.obs_in._replace(edges=self.obs_in.edges.contiguous())
         self._tokens: th.Tensor | None = None
         self._features: th.Tensor | None = None
 
