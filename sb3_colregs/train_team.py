@@ -31,7 +31,28 @@ def main(argv: Sequence[str] | None = None) -> None:
                         help="team curriculum phases 2-4 (--task is then a task name, e.g. area_defense)")
     parser.add_argument("--eval-freq", type=int, default=5000, help="curriculum: vector steps between evaluations")
     parser.add_argument("--eval-episodes", type=int, default=5, help="curriculum: episodes per eval opponent")
+    demo = parser.add_argument_group("demonstrations (README, Team training)")
+    demo.add_argument("--demo-heuristic", default=None,
+                      help="heuristic of the learning team's side that drives the demonstrations (e.g. zone_guard)")
+    demo.add_argument("--demo-episodes", type=int, default=0, help="demonstration episodes in the replay buffer")
+    demo.add_argument("--bc-steps", type=int, default=0, help="behaviour-cloning steps of the actor on them")
+    demo.add_argument("--critic-warmup", type=int, default=0, help="critic steps on them after the cloning")
+    demo.add_argument("--bc-alpha", type=float, default=None, help="TD3+BC-style actor pull towards them in SAC")
+    demo.add_argument("--bc-loss", default="nll", help="cloning loss: nll or mse")
     args = parser.parse_args(argv)
+
+    from sb3_colregs.teams_training.recipe import check_demo_options
+
+    demo_options = dict(demo_heuristic=args.demo_heuristic, demo_episodes=args.demo_episodes,
+                        bc_steps=args.bc_steps, critic_warmup=args.critic_warmup, bc_alpha=args.bc_alpha,
+                        bc_loss=args.bc_loss)
+    if args.curriculum and any(v for k, v in demo_options.items() if k != "bc_loss"):
+        parser.error("--demo-heuristic / --demo-episodes / --bc-steps / --critic-warmup / --bc-alpha: not with "
+                     "--curriculum")
+    try:
+        check_demo_options(args.task, args.env_kwargs, cli=True, **demo_options)
+    except ValueError as exc:
+        parser.error(str(exc))
 
     import torch
 
@@ -50,7 +71,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     train_team(args.task, args.out, args.n_timesteps, args.opponents, seed=args.seed, preset=args.preset,
                n_copies=args.n_copies, checkpoint_freq=args.checkpoint_freq, snapshot_freq=args.snapshot_freq,
                pfsp_p=args.pfsp_p, pfsp_floor=args.pfsp_floor, env_kwargs=args.env_kwargs,
-               sac_overrides=args.sac_kwargs)
+               sac_overrides=args.sac_kwargs, **demo_options)
 
 
 if __name__ == "__main__":

@@ -16,12 +16,15 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from sb3_colregs.nn.presets import sac_kwargs
 from sb3_colregs.teams.pool import AdversaryPool
 from sb3_colregs.teams_training.extractor import TeamFeaturesExtractor
 from sb3_colregs.teams_training.vec_env import TeamVecEnv, team_vec_env
 
-__all__ = ["TEAM_SAC_DEFAULTS", "fresh_replay_buffer", "team_sac_kwargs", "train_team", "train_team_curriculum"]
+__all__ = ["TEAM_SAC_DEFAULTS", "check_demo_options", "fresh_replay_buffer", "team_sac_kwargs", "train_team",
+           "train_team_curriculum"]
 
 #: TE-SAC settings of a team run besides the preset's (as ``hyperparams/tesac.yml``'s default entry: one
 #: gradient step per 2 vector steps, the low target entropy that lets a USV hold a course).
@@ -63,8 +66,23 @@ def train_team(
     env_kwargs: dict[str, Any] | None = None,
     sac_overrides: dict[str, Any] | None = None,
     verbose: int = 1,
+    demo_heuristic: str | None = None,
+    demo_episodes: int = 0,
+    bc_steps: int = 0,
+    critic_warmup: int = 0,
+    bc_alpha: float | None = None,
+    bc_loss: str = "nll",
 ) -> Any:
     """Train a TE-SAC team against a pool of heuristics (module docstring).
+
+    With ``demo_heuristic`` and ``demo_episodes``, before SAC starts: ``demo_episodes`` episodes in which that
+    heuristic (of the learning team's own side) drives the learning team against opponents picked from the pool go
+    into the replay buffer (:func:`~sb3_colregs.teams_training.demonstrations.seed_team_replay_buffer`; reset
+    seeds ``seed + TEAM_DEMO_SEED_OFFSET + i``), ``bc_steps`` steps of behaviour cloning fit the actor to them and
+    ``critic_warmup`` steps of policy evaluation fit the critic
+    (:func:`~sb3_colregs.tesac.demonstrations.pretrain_actor` / ``pretrain_critic``); ``bc_alpha`` keeps a
+    TD3+BC-style pull towards them during SAC (TESAC's ``bc_alpha``). ``learning_starts`` still applies after them
+    (uniform random actions until then): a small one (``sac_overrides``) lets the cloned actor act from the start.
 
     :param task: a team task or registered id (e.g. ``"ColregsAreaDefense2v2-v0"``).
     :param out: run folder.
@@ -80,6 +98,12 @@ def train_team(
     :param env_kwargs: further :func:`~sb3_colregs.teams.make_team_env` options.
     :param sac_overrides: TESAC arguments over :func:`team_sac_kwargs`.
     :param verbose: SB3 verbosity.
+    :param demo_heuristic: heuristic of the learning side that gives the demonstrations (e.g. ``"zone_guard"``).
+    :param demo_episodes: demonstration episodes (0: none).
+    :param bc_steps: behaviour-cloning steps of the actor on the demonstrations (0: none).
+    :param critic_warmup: critic steps on the demonstrations after cloning (0: none).
+    :param bc_alpha: None, or TESAC's actor regulariser weight towards the demonstrations.
+    :param bc_loss: the cloning loss, ``"nll"`` or ``"mse"`` (:func:`~sb3_colregs.tesac.demonstrations.pretrain_actor`).
     :return: the trained model.
     """
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
@@ -88,6 +112,7 @@ def train_team(
     from sb3_colregs.teams_training.pool_callback import AdversaryPoolCallback
     from sb3_colregs.tesac import TESAC
 
+    check_demo_options(task, env_kwargs, demo_heuristic, demo_episodes, bc_steps, critic_warmup, bc_alpha, bc_loss)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     venv: TeamVecEnv = team_vec_env(task, n_copies, seed=seed, **(env_kwargs or {}))
@@ -101,20 +126,100 @@ def train_team(
             pool.add_heuristic(name, side)
     pool_cb = AdversaryPoolCallback(pool, snapshot_freq=snapshot_freq, verbose=verbose)
     pool_cb.attach(venv)
-    model = TESAC("MultiInputPolicy", venv, seed=seed, verbose=verbose, **team_sac_kwargs(preset, **(sac_overrides
-                                                                                                  or {})))
+    overrides = dict(sac_overrides or {})
+    if bc_alpha is not None:
+        overrides["bc_alpha"] = bc_alpha
+    model = TESAC("MultiInputPolicy", venv, seed=seed, verbose=verbose, **team_sac_kwargs(preset, **overrides))
     model.set_logger(configure(str(out / "logs"), ["stdout", "csv"] if verbose else ["csv"]))
     ckpt = CheckpointCallback(checkpoint_freq, str(out / "checkpoints"), name_prefix="team")
     start = time.perf_counter()
+    demo_stats = None
+    if demo_episodes:
+        demo_stats = _demonstrations(model, task, venv, pool, env_kwargs or {}, seed, demo_heuristic, demo_episodes,
+                                     bc_steps, critic_warmup, bc_loss, verbose)
+        (out / "demonstrations.json").write_text(json.dumps(demo_stats, indent=1), encoding="utf-8")
     model.learn(total_timesteps, callback=CallbackList([pool_cb, ckpt]))
     model.save(str(out / "model.zip"))
     card = {"task": task, "total_timesteps": int(total_timesteps), "opponents": list(opponents), "seed": seed,
             "preset": preset, "n_copies": n_copies, "n_columns": venv.num_envs, "env_kwargs": env_kwargs or {},
             "sac_overrides": sac_overrides or {}, "training_wall_clock_s": time.perf_counter() - start,
+            "demonstrations": None if demo_stats is None else {k: v for k, v in demo_stats.items()
+                                                               if k != "episode_log"},
             "pool_win_rates": pool.win_rates(),
             "pool_games": {n: m.games for n, m in pool.members.items()}}
     (out / "run.json").write_text(json.dumps(card, indent=1), encoding="utf-8")
     return model
+
+
+def check_demo_options(task: str, env_kwargs: dict[str, Any] | None, demo_heuristic: str | None, demo_episodes: Any,
+                       bc_steps: Any, critic_warmup: Any, bc_alpha: Any, bc_loss: str = "nll",
+                       cli: bool = False) -> None:
+    """Raise a ``ValueError`` naming the option for bad demonstration options of :func:`train_team`.
+
+    :param cli: name the options as ``python -m sb3_colregs.train_team`` flags (``--demo-episodes``).
+    """
+    from sb3_colregs.teams import make_team_env
+    from sb3_colregs.teams_training.demonstrations import check_demo_heuristic
+    from sb3_colregs.tesac.demonstrations import BC_LOSSES
+
+    def name(option: str) -> str:
+        return "--" + option.replace("_", "-") if cli else option
+
+    for option, value in (("demo_episodes", demo_episodes), ("bc_steps", bc_steps), ("critic_warmup", critic_warmup)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+            raise ValueError(f"{name(option)}: must be an int >= 0, got {value!r}")
+    if bc_alpha is not None and (isinstance(bc_alpha, bool) or not isinstance(bc_alpha, (int, float))
+                                 or not np.isfinite(bc_alpha) or bc_alpha <= 0):
+        raise ValueError(f"{name('bc_alpha')}: must be a finite number > 0, got {bc_alpha!r}")
+    if bc_loss not in BC_LOSSES:
+        raise ValueError(f"{name('bc_loss')}: must be one of {BC_LOSSES}, got {bc_loss!r}")
+    if not demo_episodes:
+        for option, value in (("demo_heuristic", demo_heuristic), ("bc_steps", bc_steps),
+                              ("critic_warmup", critic_warmup), ("bc_alpha", bc_alpha)):
+            if value:
+                raise ValueError(f"{name(option)}: needs demonstrations ({name('demo_episodes')} >= 1 with "
+                                 f"{name('demo_heuristic')})")
+        return
+    if demo_heuristic is None:
+        raise ValueError(f"{name('demo_heuristic')}: {name('demo_episodes')} needs the heuristic that gives the "
+                         "demonstrations (a heuristic of the learning team's side, e.g. zone_guard)")
+    env = make_team_env(task, **(env_kwargs or {}))
+    check_demo_heuristic(demo_heuristic, env.task, env.learning_team, option=name("demo_heuristic"))
+
+
+def _demonstrations(model: Any, task: str, venv: TeamVecEnv, pool: AdversaryPool, env_kwargs: dict[str, Any],
+                    seed: int, heuristic: str, n_episodes: int, bc_steps: int, critic_warmup: int, bc_loss: str,
+                    verbose: int) -> dict[str, Any]:
+    """Seed the replay buffer with the heuristic's episodes, clone the actor, warm up the critic (``train_team``)."""
+    from sb3_colregs.teams import make_team_env
+    from sb3_colregs.teams.pool_env import PoolOpponentEnv
+    from sb3_colregs.teams_training.demonstrations import TEAM_DEMO_SEED_OFFSET, demo_source, seed_team_replay_buffer
+    from sb3_colregs.tesac.demonstrations import pretrain_actor, pretrain_critic
+
+    demo_seed = seed + TEAM_DEMO_SEED_OFFSET
+    source = demo_source(pool, demo_seed)
+    envs = [PoolOpponentEnv(make_team_env(task, **env_kwargs), source) for _ in venv.team_envs]
+    t0 = time.perf_counter()
+    stats = seed_team_replay_buffer(model, envs, heuristic, n_episodes, demo_seed)
+    stats["collect_s"] = time.perf_counter() - t0
+    if verbose:
+        print(f"demonstrations: {n_episodes} episodes of {heuristic} ({stats['transitions']} transitions, win rate "
+              f"{stats['win_rate']:.2f}, opponents {stats['opponents']}) in {stats['collect_s']:.0f} s")
+    if bc_steps:
+        t0 = time.perf_counter()
+        losses = pretrain_actor(model, bc_steps, batch_size=model.batch_size, loss=bc_loss)
+        stats.update(bc_steps=bc_steps, bc_loss=bc_loss, bc_loss_first=losses[0],
+                     bc_loss_last=float(np.mean(losses[-50:])), bc_s=time.perf_counter() - t0)
+        if verbose:
+            print(f"behaviour cloning: {bc_steps} steps, loss {losses[0]:.3f} -> {stats['bc_loss_last']:.3f}")
+    if critic_warmup:
+        t0 = time.perf_counter()
+        losses = pretrain_critic(model, critic_warmup, batch_size=model.batch_size)
+        stats.update(critic_warmup=critic_warmup, critic_loss_last=float(np.mean(losses[-50:])),
+                     critic_warmup_s=time.perf_counter() - t0)
+        if verbose:
+            print(f"critic warm-up: {critic_warmup} steps, loss {stats['critic_loss_last']:.3f}")
+    return stats
 
 
 def _phase_env(curriculum: Any, n_copies: int, seed: int, env_kwargs: dict[str, Any]) -> TeamVecEnv:

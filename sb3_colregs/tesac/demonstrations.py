@@ -400,6 +400,32 @@ def seed_replay_buffer(
                          f"demonstration env, got {getattr(buffer, 'n_envs', None)}")
     columns = collect_demonstrations(env, n_episodes, seed, rudder_noise, speed_noise, demonstrator)
     rows = columns[0].n_steps
+    store_demonstrations(model, columns, seed, clean_labels)
+    own = [e for col in columns for e in col.episodes if e.seed < seed + n_episodes]
+    own_steps = sum(len(e.actions) for e in own)
+    return {"episodes": n_episodes, "transitions": rows * n, "success_rate": sum(e.success for e in own) / n_episodes,
+            "extra_transitions": rows * n - own_steps}
+
+
+def store_demonstrations(model: Any, columns: Sequence[ColumnRollout], seed: int, clean_labels: bool = False) -> Any:
+    """Add equal-length demonstration columns to ``model.replay_buffer`` and to a new ``model.demo_buffer`` (a
+    :class:`FrameReplayBuffer` holding exactly them, for TESAC's ``bc_alpha``), as :func:`seed_replay_buffer` does
+    with the columns it collects (team demonstrations, :mod:`sb3_colregs.teams_training.demonstrations`, bring
+    their own columns).
+
+    :param model: an SB3 off-policy model whose replay buffer has ``len(columns)`` env columns.
+    :param columns: from :func:`collect_demonstrations` (or any equal-length columns of :class:`EpisodeRecord`).
+    :param seed: seed of the demo buffer's sampling.
+    :param clean_labels: the demo buffer stores the labels (:attr:`EpisodeRecord.labels`) instead of the executed
+        actions; the replay buffer always stores what was executed.
+    :return: the demo buffer (also set as ``model.demo_buffer``).
+    """
+    buffer = model.replay_buffer
+    n = len(columns)
+    if buffer is None or getattr(buffer, "n_envs", 1) != n:
+        raise ValueError(f"store_demonstrations needs a model with a replay buffer of {n} env column(s), one per "
+                         f"demonstration column, got {getattr(buffer, 'n_envs', None)}")
+    rows = columns[0].n_steps
     # A separate copy for an actor regulariser (TESAC's ``bc_alpha``): the main buffer overwrites it in time.
     demo = FrameReplayBuffer(rows * n, buffer.observation_space, buffer.action_space, device=buffer.device,
                              n_envs=n, seed=seed)
@@ -408,10 +434,7 @@ def seed_replay_buffer(
     else:
         add_columns(model, columns, [buffer, demo])
     model.demo_buffer = demo
-    own = [e for col in columns for e in col.episodes if e.seed < seed + n_episodes]
-    own_steps = sum(len(e.actions) for e in own)
-    return {"episodes": n_episodes, "transitions": rows * n, "success_rate": sum(e.success for e in own) / n_episodes,
-            "extra_transitions": rows * n - own_steps}
+    return demo
 
 
 def add_columns(model: Any, columns: Sequence[ColumnRollout], buffers: Sequence[Any],
