@@ -138,6 +138,7 @@ def test_cloning_brings_the_actor_to_the_heuristic_on_held_out_states(tmp_path):
     batch = {k: np.stack([o[k] for o in obs]) for k in obs[0]}
     labels = np.stack(labels)
     gap_before, gap_after = _gap(before, batch, labels), _gap(after, batch, labels)
+    assert (tmp_path / "b" / "cloned.zip").is_file()
     assert gap_after < 0.3 * gap_before, (gap_before, gap_after)
 
 

@@ -81,7 +81,8 @@ def train_team(
     seeds ``seed + TEAM_DEMO_SEED_OFFSET + i``), ``bc_steps`` steps of behaviour cloning fit the actor to them and
     ``critic_warmup`` steps of policy evaluation fit the critic
     (:func:`~sb3_colregs.tesac.demonstrations.pretrain_actor` / ``pretrain_critic``); ``bc_alpha`` keeps a
-    TD3+BC-style pull towards them during SAC (TESAC's ``bc_alpha``). ``learning_starts`` still applies after them
+    TD3+BC-style pull towards them during SAC (TESAC's ``bc_alpha``); the model as it is then is saved as
+    ``<out>/cloned.zip``. ``learning_starts`` still applies after them
     (uniform random actions until then): a small one (``sac_overrides``) lets the cloned actor act from the start.
 
     :param task: a team task or registered id (e.g. ``"ColregsAreaDefense2v2-v0"``).
@@ -138,6 +139,7 @@ def train_team(
         demo_stats = _demonstrations(model, task, venv, pool, env_kwargs or {}, seed, demo_heuristic, demo_episodes,
                                      bc_steps, critic_warmup, bc_loss, verbose)
         (out / "demonstrations.json").write_text(json.dumps(demo_stats, indent=1), encoding="utf-8")
+        model.save(str(out / "cloned.zip"))  # the actor and critic before SAC, for comparison
     model.learn(total_timesteps, callback=CallbackList([pool_cb, ckpt]))
     model.save(str(out / "model.zip"))
     card = {"task": task, "total_timesteps": int(total_timesteps), "opponents": list(opponents), "seed": seed,
