@@ -38,7 +38,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     demo.add_argument("--bc-steps", type=int, default=0, help="behaviour-cloning steps of the actor on them")
     demo.add_argument("--critic-warmup", type=int, default=0, help="critic steps on them after the cloning")
     demo.add_argument("--bc-alpha", type=float, default=None, help="TD3+BC-style actor pull towards them in SAC")
-    demo.add_argument("--bc-loss", default="nll", help="cloning loss: nll or mse")
+    demo.add_argument("--bc-loss", default="mse", help="cloning loss: mse (default) or nll")
     args = parser.parse_args(argv)
 
     from sb3_colregs.teams_training.recipe import check_demo_options

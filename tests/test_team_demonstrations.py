@@ -122,7 +122,7 @@ def test_cloning_brings_the_actor_to_the_heuristic_on_held_out_states(tmp_path):
     kw = dict(seed=1, env_kwargs=ENV, sac_overrides=NO_LEARNING, verbose=0, demo_heuristic="zone_guard",
               demo_episodes=4)
     before = train_team("area_defense", tmp_path / "a", 0, POOL, **kw)
-    after = train_team("area_defense", tmp_path / "b", 0, POOL, bc_steps=300, critic_warmup=5, **kw)
+    after = train_team("area_defense", tmp_path / "b", 0, POOL, bc_steps=600, critic_warmup=5, **kw)
     # Held out: other reset seeds, other opponent picks.
     pool = AdversaryPool(None, seed=0)
     for name in POOL:
@@ -140,6 +140,15 @@ def test_cloning_brings_the_actor_to_the_heuristic_on_held_out_states(tmp_path):
     gap_before, gap_after = _gap(before, batch, labels), _gap(after, batch, labels)
     assert (tmp_path / "b" / "cloned.zip").is_file()
     assert gap_after < 0.3 * gap_before, (gap_before, gap_after)
+    # On its own demonstrations the clone follows the rudder too, not only the near-constant speed command: far
+    # closer than the best constant rudder. (On held-out layouts a handful of episodes does not get that far.)
+    buf = after.replay_buffer
+    rows = buf.pos
+    for col in (0, 1):
+        windows, _ = buf.windows(np.arange(rows), np.full(rows, col))
+        got, _ = after.predict(windows, deterministic=True)
+        rudder = buf.actions[:rows, col, 0]
+        assert np.abs(got[:, 0] - rudder).mean() < 0.5 * np.abs(rudder - np.median(rudder)).mean()
 
 
 @pytest.mark.parametrize("argv, message", [

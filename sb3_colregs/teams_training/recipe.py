@@ -71,7 +71,7 @@ def train_team(
     bc_steps: int = 0,
     critic_warmup: int = 0,
     bc_alpha: float | None = None,
-    bc_loss: str = "nll",
+    bc_loss: str = "mse",
 ) -> Any:
     """Train a TE-SAC team against a pool of heuristics (module docstring).
 
@@ -104,7 +104,11 @@ def train_team(
     :param bc_steps: behaviour-cloning steps of the actor on the demonstrations (0: none).
     :param critic_warmup: critic steps on the demonstrations after cloning (0: none).
     :param bc_alpha: None, or TESAC's actor regulariser weight towards the demonstrations.
-    :param bc_loss: the cloning loss, ``"nll"`` or ``"mse"`` (:func:`~sb3_colregs.tesac.demonstrations.pretrain_actor`).
+    :param bc_loss: the cloning loss, ``"mse"`` (default) or ``"nll"``
+        (:func:`~sb3_colregs.tesac.demonstrations.pretrain_actor`). The labels are clean and the heuristics' speed
+        command is nearly constant, the case where the likelihood collapses that dimension's spread and stops
+        fitting the rudder: with ``"nll"`` the clone did not fit even its own demonstrations' rudder
+        (``tests/test_team_demonstrations.py``; the 2 v 2 run of 20 episodes held its rudder near 0).
     :return: the trained model.
     """
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
@@ -154,7 +158,7 @@ def train_team(
 
 
 def check_demo_options(task: str, env_kwargs: dict[str, Any] | None, demo_heuristic: str | None, demo_episodes: Any,
-                       bc_steps: Any, critic_warmup: Any, bc_alpha: Any, bc_loss: str = "nll",
+                       bc_steps: Any, critic_warmup: Any, bc_alpha: Any, bc_loss: str = "mse",
                        cli: bool = False) -> None:
     """Raise a ``ValueError`` naming the option for bad demonstration options of :func:`train_team`.
 
