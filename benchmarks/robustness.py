@@ -361,6 +361,10 @@ def write_tables(cells: list[Cell], root: Path) -> list[dict[str, Any]]:
     rows = []
     for c in cells:
         row = summarise(c, episodes[c.name])
+        ran = root / c.name / "cell.json"
+        if ran.exists():  # the run's own record, not this invocation's arguments, says what the cell ran
+            recorded = json.loads(ran.read_text())
+            row.update(opts=recorded["opts"], cases=recorded.get("cases"))
         row["complete"] = (root / c.name / "results.json").exists()  # else an interrupted cell: fewer episodes
         rows.append(row)
     rows = [r for r in rows if r["episodes"]]

@@ -156,3 +156,17 @@ def test_bad_arguments_are_refused_before_any_cell_runs(tmp_path, monkeypatch, c
         rb.main(["--out", str(tmp_path), *argv])
     assert message in capsys.readouterr().err
     assert not any(tmp_path.iterdir())
+
+
+def test_the_table_labels_a_cell_by_what_it_ran_not_by_the_current_arguments(tmp_path):
+    ran = rb.Cell("imazu_orca_s3", "imazu", "orca", "orca", None, "ColregsImazu-v0", {"sea_state": 3}, (300,), 1,
+                  (5, 6, 7))
+    folder = tmp_path / ran.name
+    folder.mkdir()
+    (folder / "results.json").write_text("{}")
+    (folder / "cell.json").write_text(json.dumps({**ran.__dict__, "wall_s": 1.0}, default=list))
+    (folder / "episodes.jsonl").write_text(json.dumps(_episode(True, False, 1, 1, 1.0)) + "\n")
+    asked = rb.Cell(ran.name, "imazu", "orca", "orca", None, "ColregsImazu-v0", {"sea_state": 3}, (300,), 1, (1, 2))
+    rows = rb.write_tables([asked], tmp_path)
+    assert rows[0]["cases"] == [5, 6, 7]
+    assert "cases 5,6,7" in (tmp_path / "robustness.md").read_text()
