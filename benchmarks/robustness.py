@@ -266,7 +266,9 @@ def _condition(row: dict[str, Any]) -> str:
         parts.append(f"loss {100 * o['packet_loss']:.0f} %")
         parts.append(f"latency {1000 * o['latency_s']:.0f} ms")
     if row["cases"]:
-        parts.append("cases " + ",".join(map(str, row["cases"])))
+        c = list(row["cases"])
+        contiguous = len(c) > 2 and c == list(range(c[0], c[-1] + 1))
+        parts.append(f"cases {c[0]}–{c[-1]}" if contiguous else "cases " + ",".join(map(str, c)))
     return ", ".join(parts)
 
 

@@ -169,4 +169,4 @@ def test_the_table_labels_a_cell_by_what_it_ran_not_by_the_current_arguments(tmp
     asked = rb.Cell(ran.name, "imazu", "orca", "orca", None, "ColregsImazu-v0", {"sea_state": 3}, (300,), 1, (1, 2))
     rows = rb.write_tables([asked], tmp_path)
     assert rows[0]["cases"] == [5, 6, 7]
-    assert "cases 5,6,7" in (tmp_path / "robustness.md").read_text()
+    assert "cases 5–7" in (tmp_path / "robustness.md").read_text()  # a contiguous run is written as a range
