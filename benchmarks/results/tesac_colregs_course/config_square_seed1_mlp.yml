@@ -1,6 +1,6 @@
 command: 'python -m sb3_colregs.train --algo tesac --env ColregsNav-v0 --curriculum
   --curriculum-start 3 --seed 1 --hyperparams hyperparams/tesac_demo.yml --log-folder
-  /work/runs16/logs_abl_mlp --env-kwargs {"coordination": "role_aware", "observe_manoeuvre":
+  logs_abl_mlp --env-kwargs {"coordination": "role_aware", "observe_manoeuvre":
   true, "reward": {"compliance": "rules"}, "action": "course", "course_scale": "square"}
   --n-timesteps 1 --demo-episodes 20 --demo-controller colregs --bc-steps 3000 --critic-warmup
   3000 --bc-alpha 1.0 --learning-starts 1000 --eval-freq 0 --save-freq 0 --dagger-rounds

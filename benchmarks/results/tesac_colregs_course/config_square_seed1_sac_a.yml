@@ -1,6 +1,6 @@
 command: 'python -m sb3_colregs.train --algo tesac --env ColregsNav-v0 --curriculum
   --curriculum-start 3 --seed 1 --hyperparams hyperparams/tesac_demo.yml --demo-controller
-  colregs --log-folder /work/runs16/logs_a --env-kwargs {"coordination": "role_aware",
+  colregs --log-folder logs_a --env-kwargs {"coordination": "role_aware",
   "observe_manoeuvre": true, "reward": {"compliance": "rules"}, "action": "course",
   "course_scale": "square"} --n-timesteps 30000 --demo-episodes 20 --bc-steps 3000
   --critic-warmup 3000 --bc-alpha 1.0 --dagger-rounds 3 --dagger-episodes 10 --learning-starts

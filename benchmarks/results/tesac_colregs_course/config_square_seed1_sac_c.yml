@@ -1,6 +1,6 @@
 command: 'python -m sb3_colregs.train --algo tesac --env ColregsNav-v0 --curriculum
   --curriculum-start 3 --seed 1 --hyperparams hyperparams/tesac_demo.yml --log-folder
-  /work/runs16/logs_c --env-kwargs {"coordination": "role_aware", "observe_manoeuvre":
+  logs_c --env-kwargs {"coordination": "role_aware", "observe_manoeuvre":
   true, "reward": {"compliance": "rules"}, "action": "course", "course_scale": "square"}
   --n-timesteps 30000 --learning-starts 1000 --eval-freq 3000 --eval-episodes 5 --save-freq
   3000'
