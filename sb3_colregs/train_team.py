@@ -39,16 +39,22 @@ def main(argv: Sequence[str] | None = None) -> None:
     demo.add_argument("--critic-warmup", type=int, default=0, help="critic steps on them after the cloning")
     demo.add_argument("--bc-alpha", type=float, default=None, help="TD3+BC-style actor pull towards them in SAC")
     demo.add_argument("--bc-loss", default="mse", help="cloning loss: mse (default) or nll")
+    demo.add_argument("--dagger-rounds", type=int, default=0,
+                      help="DAgger rounds after the cloning: the cloned team drives, the heuristic labels")
+    demo.add_argument("--dagger-episodes", type=int, default=0, help="episodes per DAgger round (0: --demo-episodes)")
+    demo.add_argument("--dagger-beta", type=float, default=0.5,
+                      help="DAgger's beta of round 1 (round i follows the heuristic with probability beta**i)")
     args = parser.parse_args(argv)
 
     from sb3_colregs.teams_training.recipe import check_demo_options
 
     demo_options = dict(demo_heuristic=args.demo_heuristic, demo_episodes=args.demo_episodes,
                         bc_steps=args.bc_steps, critic_warmup=args.critic_warmup, bc_alpha=args.bc_alpha,
-                        bc_loss=args.bc_loss)
-    if args.curriculum and any(v for k, v in demo_options.items() if k != "bc_loss"):
-        parser.error("--demo-heuristic / --demo-episodes / --bc-steps / --critic-warmup / --bc-alpha: not with "
-                     "--curriculum")
+                        bc_loss=args.bc_loss, dagger_rounds=args.dagger_rounds, dagger_episodes=args.dagger_episodes,
+                        dagger_beta=args.dagger_beta)
+    if args.curriculum and any(v for k, v in demo_options.items() if k not in ("bc_loss", "dagger_beta")):
+        parser.error("--demo-heuristic / --demo-episodes / --bc-steps / --critic-warmup / --bc-alpha / --dagger-*: "
+                     "not with --curriculum")
     try:
         check_demo_options(args.task, args.env_kwargs, cli=True, **demo_options)
     except ValueError as exc:

@@ -18,7 +18,9 @@ episodes (seeds ``seed + i`` for ``i >= n_episodes``), the last one cut where th
 time-limit truncation: the rule of :func:`~sb3_colregs.tesac.demonstrations.collect_demonstrations`, whose
 :class:`~sb3_colregs.tesac.demonstrations.ColumnRollout` / ``EpisodeRecord`` columns these are, so
 :func:`~sb3_colregs.tesac.demonstrations.store_demonstrations` writes them (replay buffer and ``demo_buffer``).
-No noise is added: the stored action is the heuristic's own (executed = label).
+No noise is added: the stored action is the heuristic's own (executed = label). With a learner (DAgger,
+:mod:`sb3_colregs.teams_training.dagger`) each agent's step executes the heuristic's action with probability β and
+the learner's otherwise; the heuristic's action is the label either way.
 
 Opponents. Each demonstration episode's opponent is a PFSP pick from the training pool (as in training), drawn by
 a copy of the pool with its own generator, ``numpy.random.default_rng(seed)``: the training pool's generator and
@@ -44,8 +46,11 @@ from sb3_colregs.tesac.demonstrations import (
     store_demonstrations,
 )
 
-__all__ = ["TEAM_DEMO_SEED_OFFSET", "check_demo_heuristic", "collect_team_demonstrations", "demo_source",
+__all__ = ["TEAM_DEMO_SEED_OFFSET", "TeamLearner", "check_demo_heuristic", "collect_team_demonstrations", "demo_source",
            "rollout_team_copy", "seed_team_replay_buffer"]
+
+#: A policy of the whole learning team for DAgger: the observation of each agent → the action of each agent.
+TeamLearner = Callable[[dict[str, dict[str, np.ndarray]]], dict[str, np.ndarray]]
 
 #: Offset of the demonstrations' reset seeds from the run seed (as the single-ship recipe's ``DEMO_SEED_OFFSET``):
 #: disjoint from the training seeds and from the evaluation seeds (1000 on).
@@ -70,19 +75,30 @@ def check_demo_heuristic(name: Any, task: str, side: str, option: str = "demo_he
         raise ValueError(f"{option}: {name!r} plays the tasks {cls.tasks}, not {task!r}")
 
 
-def rollout_team_copy(env: Any, heuristic: Any, plan: ColumnPlan) -> tuple[list[ColumnRollout], list[dict[str, Any]]]:
+def rollout_team_copy(env: Any, heuristic: Any, plan: ColumnPlan, learner: TeamLearner | None = None
+                      ) -> tuple[list[ColumnRollout], list[dict[str, Any]]]:
     """Roll out one copy's demonstrations: ``heuristic`` drives the learning team of ``env`` (module docstring).
 
     :param env: a team env (a :class:`~sb3_colregs.teams.pool_env.PoolOpponentEnv` draws each episode's opponent
         from its source), not reset by itself.
     :param heuristic: a team policy of the learning side (``act(view, rng)``, ``reset(view, rng)``).
-    :param plan: first seed, seed stride, episodes and/or step limit; ``noise_state`` is the heuristic's generator
-        state (its noise fields are unused: no noise is added).
+    :param plan: first seed, seed stride, episodes and/or step limit; ``noise_state`` is the state of the generator
+        of the heuristic and of the DAgger mixture (the noise fields are unused: no noise is added);
+        ``expert_prob`` is DAgger's β with a learner.
+    :param learner: None, or a policy of the whole learning team (observations per agent → actions per agent,
+        :data:`TeamLearner`): each agent's action at each step is then the heuristic's with probability
+        ``plan.expert_prob`` and the learner's otherwise, drawn per agent and step; the heuristic labels every
+        step (:attr:`EpisodeRecord.labels`, :attr:`EpisodeRecord.learner_actions`; module
+        :mod:`sb3_colregs.teams_training.dagger`).
     :return: one :class:`ColumnRollout` per learning agent (``env.possible_agents`` order) and, per episode,
         ``{"seed", "opponent", "outcome", "steps", "cut"}``.
     """
     if plan.n_episodes is None and plan.max_steps is None:
         raise ValueError("ColumnPlan needs n_episodes or max_steps (or both)")
+    if not 0.0 <= plan.expert_prob <= 1.0:
+        raise ValueError(f"ColumnPlan.expert_prob must be in [0, 1], got {plan.expert_prob!r}")
+    if learner is None and plan.expert_prob != 1.0:
+        raise ValueError("ColumnPlan.expert_prob < 1 needs a learner to drive the other steps")
     team = env.unwrapped
     agents = list(team.possible_agents)
     rng = np.random.default_rng()
@@ -100,6 +116,8 @@ def rollout_team_copy(env: Any, heuristic: Any, plan: ColumnPlan) -> tuple[list[
         reset_obs = {a: {k: np.array(v, copy=True) for k, v in obs[a].items()} for a in agents}
         frames: dict[str, dict[str, list[np.ndarray]]] = {a: {k: [] for k in obs[a]} for a in agents}
         actions: dict[str, list[np.ndarray]] = {a: [] for a in agents}
+        labels: dict[str, list[np.ndarray]] = {a: [] for a in agents}
+        proposals: dict[str, list[np.ndarray]] = {a: [] for a in agents}
         rewards: dict[str, list[float]] = {a: [] for a in agents}
         terms: dict[str, list[bool]] = {a: [] for a in agents}
         truncs: dict[str, list[bool]] = {a: [] for a in agents}
@@ -107,7 +125,20 @@ def rollout_team_copy(env: Any, heuristic: Any, plan: ColumnPlan) -> tuple[list[
         done = cut = False
         while not done:
             act = heuristic.act(team.team_view(side, observations=False), rng)
-            step_actions = {a: np.asarray(act[a], dtype=np.float32).reshape(2) for a in agents}
+            label = {a: np.asarray(act[a], dtype=np.float32).reshape(2) for a in agents}
+            step_actions = dict(label)
+            if learner is not None:
+                # Whether each agent follows the heuristic is drawn before the learner is asked: the draws (and
+                # so the next episodes) do not depend on what the learner proposes.
+                expert = {a: rng.random() < plan.expert_prob for a in agents}
+                if not all(expert.values()):
+                    proposed = learner(obs)
+                for a in agents:
+                    if expert[a]:
+                        proposals[a].append(np.full(2, np.nan, dtype=np.float32))
+                    else:
+                        step_actions[a] = np.clip(np.asarray(proposed[a], dtype=np.float32).reshape(2), -1.0, 1.0)
+                        proposals[a].append(step_actions[a])
             obs, rew, term, trunc, info = env.step(step_actions)
             steps += 1
             ended = any(term.values()) or any(trunc.values())
@@ -119,6 +150,7 @@ def rollout_team_copy(env: Any, heuristic: Any, plan: ColumnPlan) -> tuple[list[
                 t_a = bool(term[a])
                 tr_a = bool(trunc[a] or cut)
                 actions[a].append(step_actions[a])
+                labels[a].append(label[a])
                 rewards[a].append(float(rew[a]))
                 terms[a].append(t_a)
                 truncs[a].append(tr_a)
@@ -128,7 +160,8 @@ def rollout_team_copy(env: Any, heuristic: Any, plan: ColumnPlan) -> tuple[list[
             col.episodes.append(EpisodeRecord(
                 seed=seed, reset_obs=reset_obs[a], frames={k: np.stack(v) for k, v in frames[a].items()},
                 actions=acts, rewards=np.asarray(rewards[a], dtype=np.float64), terminated=np.asarray(terms[a]),
-                truncated=np.asarray(truncs[a]), infos=infos[a], cut=cut, labels=acts.copy()))
+                truncated=np.asarray(truncs[a]), infos=infos[a], cut=cut, labels=np.stack(labels[a]),
+                learner_actions=np.stack(proposals[a]) if learner is not None else None))
         last = infos[agents[0]][-1]
         log.append({"seed": seed, "opponent": getattr(env, "opponent_name", None),
                     "outcome": None if cut else last.get("outcome"), "steps": len(actions[agents[0]]), "cut": cut})
@@ -138,7 +171,8 @@ def rollout_team_copy(env: Any, heuristic: Any, plan: ColumnPlan) -> tuple[list[
     return columns, log
 
 
-def collect_team_demonstrations(envs: Sequence[Any], heuristic: str | Callable[[], Any], n_episodes: int, seed: int
+def collect_team_demonstrations(envs: Sequence[Any], heuristic: str | Callable[[], Any], n_episodes: int, seed: int,
+                                learner: TeamLearner | None = None, expert_prob: float = 1.0
                                 ) -> tuple[list[ColumnRollout], list[dict[str, Any]]]:
     """The buffer columns of ``n_episodes`` demonstration episodes over the copies ``envs`` (module docstring).
 
@@ -146,6 +180,8 @@ def collect_team_demonstrations(envs: Sequence[Any], heuristic: str | Callable[[
     :param heuristic: the heuristic's name, or a factory of team policies (one per copy).
     :param n_episodes: complete episodes (>= 1); episode ``i`` is reset with ``seed + i``.
     :param seed: seed of the first episode and of the heuristics' generators.
+    :param learner: with DAgger, the learning team's policy (:func:`rollout_team_copy`).
+    :param expert_prob: DAgger's β (1 without a learner).
     :return: the columns in buffer order (copy-major) and the per-episode log of :func:`rollout_team_copy`
         (with ``"copy"``; the filling episodes have ``"fill": True``).
     """
@@ -157,8 +193,8 @@ def collect_team_demonstrations(envs: Sequence[Any], heuristic: str | Callable[[
     counts = [len(range(c, n_episodes, n)) for c in range(n)]
     per_copy, log = [], []
     for c in range(n):
-        plan = ColumnPlan(seed + c, n, counts[c], None, column_noise_state(seed, c), 0.0, 0.0)
-        cols, episodes = rollout_team_copy(envs[c], policies[c], plan) if counts[c] else ([], [])
+        plan = ColumnPlan(seed + c, n, counts[c], None, column_noise_state(seed, c), 0.0, 0.0, expert_prob)
+        cols, episodes = rollout_team_copy(envs[c], policies[c], plan, learner) if counts[c] else ([], [])
         per_copy.append(cols)
         log += [dict(e, copy=c, fill=False) for e in episodes]
     rows = max(cols[0].n_steps for cols in per_copy if cols)
@@ -166,8 +202,8 @@ def collect_team_demonstrations(envs: Sequence[Any], heuristic: str | Callable[[
         have = cols[0].n_steps if cols else 0
         if have < rows:
             state = cols[0].noise_state if cols else column_noise_state(seed, c)
-            plan = ColumnPlan(seed + c + n * counts[c], n, None, rows - have, state, 0.0, 0.0)
-            extra, episodes = rollout_team_copy(envs[c], policies[c], plan)
+            plan = ColumnPlan(seed + c + n * counts[c], n, None, rows - have, state, 0.0, 0.0, expert_prob)
+            extra, episodes = rollout_team_copy(envs[c], policies[c], plan, learner)
             if not cols:
                 per_copy[c] = cols = [ColumnRollout() for _ in extra]
             for col, more in zip(cols, extra):

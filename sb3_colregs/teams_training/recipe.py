@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Sequence
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -72,6 +73,9 @@ def train_team(
     critic_warmup: int = 0,
     bc_alpha: float | None = None,
     bc_loss: str = "mse",
+    dagger_rounds: int = 0,
+    dagger_episodes: int = 0,
+    dagger_beta: float = 0.5,
 ) -> Any:
     """Train a TE-SAC team against a pool of heuristics (module docstring).
 
@@ -80,7 +84,10 @@ def train_team(
     into the replay buffer (:func:`~sb3_colregs.teams_training.demonstrations.seed_team_replay_buffer`; reset
     seeds ``seed + TEAM_DEMO_SEED_OFFSET + i``), ``bc_steps`` steps of behaviour cloning fit the actor to them and
     ``critic_warmup`` steps of policy evaluation fit the critic
-    (:func:`~sb3_colregs.tesac.demonstrations.pretrain_actor` / ``pretrain_critic``); ``bc_alpha`` keeps a
+    (:func:`~sb3_colregs.tesac.demonstrations.pretrain_actor` / ``pretrain_critic``); between the two,
+    ``dagger_rounds`` rounds of DAgger (:func:`~sb3_colregs.teams_training.dagger.team_dagger`: ``dagger_episodes``
+    episodes each, the cloned team driving, the heuristic labelling, ``bc_steps`` cloning steps after each;
+    round ``i``'s reset seeds from ``seed + TEAM_DEMO_SEED_OFFSET + i · ROUND_SEED_STRIDE``); ``bc_alpha`` keeps a
     TD3+BC-style pull towards them during SAC (TESAC's ``bc_alpha``); the model as it is then is saved as
     ``<out>/cloned.zip``. ``learning_starts`` still applies after them
     (uniform random actions until then): a small one (``sac_overrides``) lets the cloned actor act from the start.
@@ -109,6 +116,9 @@ def train_team(
         command is nearly constant, the case where the likelihood collapses that dimension's spread and stops
         fitting the rudder: with ``"nll"`` the clone did not fit even its own demonstrations' rudder
         (``tests/test_team_demonstrations.py``; the 2 v 2 run of 20 episodes held its rudder near 0).
+    :param dagger_rounds: DAgger rounds after the cloning (0: none; needs ``bc_steps``).
+    :param dagger_episodes: episodes per DAgger round (0: ``demo_episodes``).
+    :param dagger_beta: DAgger's β of round 1 (round ``i``: β ** i), in [0, 1).
     :return: the trained model.
     """
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
@@ -117,7 +127,8 @@ def train_team(
     from sb3_colregs.teams_training.pool_callback import AdversaryPoolCallback
     from sb3_colregs.tesac import TESAC
 
-    check_demo_options(task, env_kwargs, demo_heuristic, demo_episodes, bc_steps, critic_warmup, bc_alpha, bc_loss)
+    check_demo_options(task, env_kwargs, demo_heuristic, demo_episodes, bc_steps, critic_warmup, bc_alpha, bc_loss,
+                       dagger_rounds=dagger_rounds, dagger_episodes=dagger_episodes, dagger_beta=dagger_beta)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     venv: TeamVecEnv = team_vec_env(task, n_copies, seed=seed, **(env_kwargs or {}))
@@ -141,7 +152,8 @@ def train_team(
     demo_stats = None
     if demo_episodes:
         demo_stats = _demonstrations(model, task, venv, pool, env_kwargs or {}, seed, demo_heuristic, demo_episodes,
-                                     bc_steps, critic_warmup, bc_loss, verbose)
+                                     bc_steps, critic_warmup, bc_loss, verbose,
+                                     dagger=(dagger_rounds, dagger_episodes or demo_episodes, dagger_beta))
         (out / "demonstrations.json").write_text(json.dumps(demo_stats, indent=1), encoding="utf-8")
         model.save(str(out / "cloned.zip"))  # the actor and critic before SAC, for comparison
     model.learn(total_timesteps, callback=CallbackList([pool_cb, ckpt]))
@@ -159,21 +171,27 @@ def train_team(
 
 def check_demo_options(task: str, env_kwargs: dict[str, Any] | None, demo_heuristic: str | None, demo_episodes: Any,
                        bc_steps: Any, critic_warmup: Any, bc_alpha: Any, bc_loss: str = "mse",
-                       cli: bool = False) -> None:
-    """Raise a ``ValueError`` naming the option for bad demonstration options of :func:`train_team`.
+                       cli: bool = False, dagger_rounds: Any = 0, dagger_episodes: Any = 0,
+                       dagger_beta: Any = 0.5) -> None:
+    """Raise a ``ValueError`` naming the option for bad demonstration (and DAgger) options of :func:`train_team`.
 
     :param cli: name the options as ``python -m sb3_colregs.train_team`` flags (``--demo-episodes``).
     """
     from sb3_colregs.teams import make_team_env
+    from sb3_colregs.teams_training.dagger import ROUND_SEED_STRIDE
     from sb3_colregs.teams_training.demonstrations import check_demo_heuristic
     from sb3_colregs.tesac.demonstrations import BC_LOSSES
 
     def name(option: str) -> str:
         return "--" + option.replace("_", "-") if cli else option
 
-    for option, value in (("demo_episodes", demo_episodes), ("bc_steps", bc_steps), ("critic_warmup", critic_warmup)):
+    for option, value in (("demo_episodes", demo_episodes), ("bc_steps", bc_steps), ("critic_warmup", critic_warmup),
+                          ("dagger_rounds", dagger_rounds), ("dagger_episodes", dagger_episodes)):
         if isinstance(value, bool) or not isinstance(value, int) or value < 0:
             raise ValueError(f"{name(option)}: must be an int >= 0, got {value!r}")
+    if (isinstance(dagger_beta, bool) or not isinstance(dagger_beta, (int, float))
+            or not 0.0 <= dagger_beta < 1.0):
+        raise ValueError(f"{name('dagger_beta')}: must be in [0, 1), got {dagger_beta!r}")
     if bc_alpha is not None and (isinstance(bc_alpha, bool) or not isinstance(bc_alpha, (int, float))
                                  or not np.isfinite(bc_alpha) or bc_alpha <= 0):
         raise ValueError(f"{name('bc_alpha')}: must be a finite number > 0, got {bc_alpha!r}")
@@ -181,11 +199,19 @@ def check_demo_options(task: str, env_kwargs: dict[str, Any] | None, demo_heuris
         raise ValueError(f"{name('bc_loss')}: must be one of {BC_LOSSES}, got {bc_loss!r}")
     if not demo_episodes:
         for option, value in (("demo_heuristic", demo_heuristic), ("bc_steps", bc_steps),
-                              ("critic_warmup", critic_warmup), ("bc_alpha", bc_alpha)):
+                              ("critic_warmup", critic_warmup), ("bc_alpha", bc_alpha),
+                              ("dagger_rounds", dagger_rounds)):
             if value:
                 raise ValueError(f"{name(option)}: needs demonstrations ({name('demo_episodes')} >= 1 with "
                                  f"{name('demo_heuristic')})")
         return
+    if dagger_episodes and not dagger_rounds:
+        raise ValueError(f"{name('dagger_episodes')}: needs {name('dagger_rounds')} >= 1")
+    if dagger_rounds and not bc_steps:
+        raise ValueError(f"{name('dagger_rounds')}: needs {name('bc_steps')} >= 1 (the cloning after each round)")
+    if max(demo_episodes, dagger_episodes) >= ROUND_SEED_STRIDE:
+        raise ValueError(f"{name('demo_episodes')} / {name('dagger_episodes')}: must be < {ROUND_SEED_STRIDE} "
+                         "(the seed distance between DAgger rounds)")
     if demo_heuristic is None:
         raise ValueError(f"{name('demo_heuristic')}: {name('demo_episodes')} needs the heuristic that gives the "
                          "demonstrations (a heuristic of the learning team's side, e.g. zone_guard)")
@@ -195,10 +221,12 @@ def check_demo_options(task: str, env_kwargs: dict[str, Any] | None, demo_heuris
 
 def _demonstrations(model: Any, task: str, venv: TeamVecEnv, pool: AdversaryPool, env_kwargs: dict[str, Any],
                     seed: int, heuristic: str, n_episodes: int, bc_steps: int, critic_warmup: int, bc_loss: str,
-                    verbose: int) -> dict[str, Any]:
-    """Seed the replay buffer with the heuristic's episodes, clone the actor, warm up the critic (``train_team``)."""
+                    verbose: int, dagger: tuple[int, int, float] = (0, 0, 0.5)) -> dict[str, Any]:
+    """Seed the replay buffer with the heuristic's episodes, clone the actor, run DAgger (``dagger``: rounds,
+    episodes per round, β), warm up the critic (``train_team``)."""
     from sb3_colregs.teams import make_team_env
     from sb3_colregs.teams.pool_env import PoolOpponentEnv
+    from sb3_colregs.teams_training.dagger import ROUND_SEED_STRIDE, team_dagger
     from sb3_colregs.teams_training.demonstrations import TEAM_DEMO_SEED_OFFSET, demo_source, seed_team_replay_buffer
     from sb3_colregs.tesac.demonstrations import pretrain_actor, pretrain_critic
 
@@ -218,6 +246,19 @@ def _demonstrations(model: Any, task: str, venv: TeamVecEnv, pool: AdversaryPool
                      bc_loss_last=float(np.mean(losses[-50:])), bc_s=time.perf_counter() - t0)
         if verbose:
             print(f"behaviour cloning: {bc_steps} steps, loss {losses[0]:.3f} -> {stats['bc_loss_last']:.3f}")
+    rounds, per_round, beta = dagger
+    if rounds:
+        t0 = time.perf_counter()
+        records = team_dagger(model, envs, heuristic, rounds, per_round, demo_seed + ROUND_SEED_STRIDE, bc_steps,
+                              beta=beta, batch_size=model.batch_size, bc_loss=bc_loss)
+        stats["dagger"] = [{**asdict(r), "label_gap": list(r.label_gap)} for r in records]
+        stats["dagger_s"] = time.perf_counter() - t0
+        if verbose:
+            for r in stats["dagger"]:
+                print(f"DAgger round {r['round']}: beta {r['beta']:.3f}, {r['transitions']} labelled transitions, "
+                      f"actor drove {100 * r['learner_share']:.0f} % of the agent steps, wins "
+                      f"{100 * r['success_rate']:.0f} %, |actor - label| {r['label_gap'][0]:.3f} / "
+                      f"{r['label_gap'][1]:.3f}, bc loss {r['bc_loss_last']:.3f}")
     if critic_warmup:
         t0 = time.perf_counter()
         losses = pretrain_critic(model, critic_warmup, batch_size=model.batch_size)
