@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import json
 from collections.abc import Sequence
+from pathlib import Path
 
 
 def main(argv: Sequence[str] | None = None) -> None:
@@ -27,6 +28,8 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("--env-kwargs", type=json.loads, default={}, help="JSON: make_team_env options")
     parser.add_argument("--sac-kwargs", type=json.loads, default={}, help="JSON: TESAC options")
     parser.add_argument("--threads", type=int, default=1, help="torch intra-op threads")
+    parser.add_argument("--init-model", default=None,
+                        help="start from this team model zip's weights (same spaces and network, e.g. 2 v 2 -> 5 v 5)")
     parser.add_argument("--curriculum", action="store_true",
                         help="team curriculum phases 2-4 (--task is then a task name, e.g. area_defense)")
     parser.add_argument("--eval-freq", type=int, default=5000, help="curriculum: vector steps between evaluations")
@@ -55,6 +58,10 @@ def main(argv: Sequence[str] | None = None) -> None:
     if args.curriculum and any(v for k, v in demo_options.items() if k not in ("bc_loss", "dagger_beta")):
         parser.error("--demo-heuristic / --demo-episodes / --bc-steps / --critic-warmup / --bc-alpha / --dagger-*: "
                      "not with --curriculum")
+    if args.init_model is not None and args.curriculum:
+        parser.error("--init-model: not with --curriculum")
+    if args.init_model is not None and not Path(args.init_model).is_file():
+        parser.error(f"--init-model: no such file {args.init_model!r}")
     try:
         check_demo_options(args.task, args.env_kwargs, cli=True, **demo_options)
     except ValueError as exc:
@@ -77,7 +84,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     train_team(args.task, args.out, args.n_timesteps, args.opponents, seed=args.seed, preset=args.preset,
                n_copies=args.n_copies, checkpoint_freq=args.checkpoint_freq, snapshot_freq=args.snapshot_freq,
                pfsp_p=args.pfsp_p, pfsp_floor=args.pfsp_floor, env_kwargs=args.env_kwargs,
-               sac_overrides=args.sac_kwargs, **demo_options)
+               sac_overrides=args.sac_kwargs, init_model=args.init_model, **demo_options)
 
 
 if __name__ == "__main__":

@@ -176,3 +176,31 @@ def test_team_dagger_refuses_a_model_without_demonstrations(tmp_path):
         team_dagger(model, [_source_env(1)], "direct_rush", 1, 1, 0, bc_steps=1)
     with pytest.raises(ValueError, match="beta must be in"):
         team_dagger(model, [_source_env(1)], "zone_guard", 1, 1, 0, bc_steps=1, beta=1.0)
+
+
+def test_init_model_carries_the_weights_from_2v2_to_5v5(tmp_path):
+    small = train_team("area_defense", tmp_path / "a", 0, POOL, seed=0, env_kwargs=ENV, sac_overrides=NO_LEARNING,
+                       verbose=0)
+    small.save(tmp_path / "small.zip")
+    big_env = {**ENV, "n_defenders": 5, "n_attackers": 5}
+    big = train_team("area_defense", tmp_path / "b", 0, POOL, seed=1, env_kwargs=big_env,
+                     sac_overrides=NO_LEARNING, verbose=0, init_model=tmp_path / "small.zip")
+    assert big.n_envs == 5
+    ours, theirs = big.policy.state_dict(), small.policy.state_dict()
+    assert ours.keys() == theirs.keys()
+    for k in ours:
+        np.testing.assert_array_equal(ours[k].numpy(), theirs[k].numpy())
+    assert json.loads((tmp_path / "b" / "run.json").read_text())["init_model"] == str(tmp_path / "small.zip")
+    # Another observation (a 2-frame window) is refused by name before the run folder is made.
+    with pytest.raises(ValueError, match=r"init_model: .* has observation_space"):
+        train_team("area_defense", tmp_path / "c", 0, POOL, env_kwargs={**ENV, "window": 2},
+                   sac_overrides=NO_LEARNING, verbose=0, init_model=tmp_path / "small.zip")
+    assert not (tmp_path / "c").exists()
+
+
+def test_cli_refuses_a_missing_init_model(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["--out", str(tmp_path / "run"), "--init-model", str(tmp_path / "nope.zip")])
+    assert exc.value.code == 2
+    assert "--init-model: no such file" in capsys.readouterr().err
+    assert not (tmp_path / "run").exists()

@@ -24,8 +24,8 @@ from sb3_colregs.teams.pool import AdversaryPool
 from sb3_colregs.teams_training.extractor import TeamFeaturesExtractor
 from sb3_colregs.teams_training.vec_env import TeamVecEnv, team_vec_env
 
-__all__ = ["TEAM_SAC_DEFAULTS", "check_demo_options", "fresh_replay_buffer", "team_sac_kwargs", "train_team",
-           "train_team_curriculum"]
+__all__ = ["TEAM_SAC_DEFAULTS", "check_demo_options", "fresh_replay_buffer", "load_weights", "read_init_model",
+           "team_sac_kwargs", "train_team", "train_team_curriculum"]
 
 #: TE-SAC settings of a team run besides the preset's (as ``hyperparams/tesac.yml``'s default entry: one
 #: gradient step per 2 vector steps, the low target entropy that lets a USV hold a course).
@@ -76,6 +76,7 @@ def train_team(
     dagger_rounds: int = 0,
     dagger_episodes: int = 0,
     dagger_beta: float = 0.5,
+    init_model: str | Path | None = None,
 ) -> Any:
     """Train a TE-SAC team against a pool of heuristics (module docstring).
 
@@ -119,6 +120,10 @@ def train_team(
     :param dagger_rounds: DAgger rounds after the cloning (0: none; needs ``bc_steps``).
     :param dagger_episodes: episodes per DAgger round (0: ``demo_episodes``).
     :param dagger_beta: DAgger's β of round 1 (round ``i``: β ** i), in [0, 1).
+    :param init_model: a team model zip whose network weights (and optimiser states) the new model starts from,
+        e.g. a 2 v 2 run for a 5 v 5 one (:func:`load_weights`: same observation and action spaces, same network);
+        step count, replay buffer and pool start anew. Loaded before the demonstrations, so cloning and DAgger
+        continue from it.
     :return: the trained model.
     """
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
@@ -129,9 +134,10 @@ def train_team(
 
     check_demo_options(task, env_kwargs, demo_heuristic, demo_episodes, bc_steps, critic_warmup, bc_alpha, bc_loss,
                        dagger_rounds=dagger_rounds, dagger_episodes=dagger_episodes, dagger_beta=dagger_beta)
+    venv: TeamVecEnv = team_vec_env(task, n_copies, seed=seed, **(env_kwargs or {}))
+    init = None if init_model is None else read_init_model(init_model, venv)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    venv: TeamVecEnv = team_vec_env(task, n_copies, seed=seed, **(env_kwargs or {}))
     side = venv.team_envs[0].opponent_team
     pool_dir = out / "pool"
     if (pool_dir / "pool.json").is_file():
@@ -146,6 +152,8 @@ def train_team(
     if bc_alpha is not None:
         overrides["bc_alpha"] = bc_alpha
     model = TESAC("MultiInputPolicy", venv, seed=seed, verbose=verbose, **team_sac_kwargs(preset, **overrides))
+    if init is not None:
+        load_weights(model, init_model, init)
     model.set_logger(configure(str(out / "logs"), ["stdout", "csv"] if verbose else ["csv"]))
     ckpt = CheckpointCallback(checkpoint_freq, str(out / "checkpoints"), name_prefix="team")
     start = time.perf_counter()
@@ -161,12 +169,50 @@ def train_team(
     card = {"task": task, "total_timesteps": int(total_timesteps), "opponents": list(opponents), "seed": seed,
             "preset": preset, "n_copies": n_copies, "n_columns": venv.num_envs, "env_kwargs": env_kwargs or {},
             "sac_overrides": sac_overrides or {}, "training_wall_clock_s": time.perf_counter() - start,
+            "init_model": None if init_model is None else str(init_model),
             "demonstrations": None if demo_stats is None else {k: v for k, v in demo_stats.items()
                                                                if k != "episode_log"},
             "pool_win_rates": pool.win_rates(),
             "pool_games": {n: m.games for n, m in pool.members.items()}}
     (out / "run.json").write_text(json.dumps(card, indent=1), encoding="utf-8")
     return model
+
+
+def read_init_model(path: str | Path, env: Any) -> dict[str, Any]:
+    """The parameters of the model zip ``path`` after checking that its observation and action spaces are
+    ``env``'s (``train_team(init_model=...)``, before anything is written).
+
+    :raises FileNotFoundError: when ``path`` does not exist.
+    :raises ValueError: naming the mismatched space, or for a zip that is not an SB3 model.
+    """
+    from stable_baselines3.common.save_util import load_from_zip_file
+
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"init_model: no such file {str(path)!r}")
+    try:
+        data, params, _ = load_from_zip_file(path, device="cpu")
+    except Exception as exc:  # a wrong file is named, whatever the zip reader raises
+        raise ValueError(f"init_model: {str(path)!r} is not an SB3 model zip ({exc})") from exc
+    for key in ("observation_space", "action_space"):
+        theirs, ours = (data or {}).get(key), getattr(env, key)
+        if theirs != ours:
+            raise ValueError(f"init_model: {str(path)!r} has {key} {theirs}, this run's env has {ours}")
+    return params
+
+
+def load_weights(model: Any, path: str | Path, params: dict[str, Any] | None = None) -> None:
+    """Load the network weights and optimiser states of the model zip ``path`` into ``model`` (SB3's
+    ``set_parameters``; ``params`` from :func:`read_init_model` if already read).
+
+    :raises ValueError: when the zip's network is not ``model``'s (other modules or shapes).
+    """
+    if params is None:
+        params = read_init_model(path, model.get_env())
+    try:
+        model.set_parameters(params, exact_match=True, device=model.device)
+    except (KeyError, RuntimeError, ValueError) as exc:
+        raise ValueError(f"init_model: {str(path)!r} has another network than this run's ({exc})") from exc
 
 
 def check_demo_options(task: str, env_kwargs: dict[str, Any] | None, demo_heuristic: str | None, demo_episodes: Any,
