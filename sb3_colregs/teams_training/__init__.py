@@ -5,6 +5,7 @@ TE-SAC extractor) and ``teams`` (the team env, the heuristics, the torch-free :c
 """
 
 from sb3_colregs.teams_training.curriculum import TeamCurriculumCallback, phase_sizes, team_phases
+from sb3_colregs.teams_training.dagger import team_dagger
 from sb3_colregs.teams_training.evaluation import RandomTeamPolicy, evaluate_team, learner_policy, strategy_degradation
 from sb3_colregs.teams_training.extractor import TeamFeaturesExtractor
 from sb3_colregs.teams_training.nemesis import train_nemesis
@@ -33,6 +34,7 @@ __all__ = [
     "load_model",
     "phase_sizes",
     "strategy_degradation",
+    "team_dagger",
     "team_phases",
     "team_sac_kwargs",
     "team_vec_env",
