@@ -24,9 +24,7 @@ from typing import Any
 import numpy as np
 
 from sb3_colregs.teams_training.demonstrations import check_demo_heuristic, collect_team_demonstrations
-from sb3_colregs.tesac.buffers import FrameReplayBuffer
-from sb3_colregs.tesac.dagger import BufferUnion, DAggerRound
-from sb3_colregs.tesac.demonstrations import add_columns, pretrain_actor
+from sb3_colregs.tesac.dagger import BufferUnion, DAggerRound, aggregate_and_clone
 
 __all__ = ["ROUND_SEED_STRIDE", "team_dagger", "team_learner"]
 
@@ -93,21 +91,10 @@ def team_dagger(model: Any, envs: Sequence[Any], heuristic: str, n_rounds: int, 
         b = float(beta) ** i
         first = seed + (i - 1) * ROUND_SEED_STRIDE
         columns, log = collect_team_demonstrations(envs, heuristic, episodes, first, learner=learner, expert_prob=b)
-        rows = columns[0].n_steps
-        labelled = FrameReplayBuffer(rows * n, buffer.observation_space, buffer.action_space, device=buffer.device,
-                                     n_envs=n, seed=first)
-        add_columns(model, columns, [buffer], labelled_buffers=[labelled])
-        parts.append(labelled)
-        model.demo_buffer = BufferUnion(parts, seed=first)
-        losses = pretrain_actor(model, bc_steps, batch_size=batch, buffer=model.demo_buffer, loss=bc_loss)
+        transitions, losses, share, gap = aggregate_and_clone(model, columns, parts, first, bc_steps, batch, bc_loss)
         own = [e for e in log if not e["fill"]]
-        proposed = np.concatenate([e.learner_actions for col in columns for e in col.episodes])
-        labels = np.concatenate([e.labels for col in columns for e in col.episodes])
-        mask = ~np.isnan(proposed[:, 0])
-        gap = np.abs(proposed[mask] - labels[mask]).mean(axis=0) if mask.any() else np.full(2, np.nan)
         out.append(DAggerRound(
-            round=i, beta=b, episodes=len(own), transitions=rows * n,
+            round=i, beta=b, episodes=len(own), transitions=transitions,
             success_rate=sum(e["outcome"] == "win" for e in own) / max(len(own), 1),
-            learner_share=float(mask.mean()), label_gap=(float(gap[0]), float(gap[1])),
-            bc_loss_last=float(np.mean(losses[-50:]))))
+            learner_share=share, label_gap=gap, bc_loss_last=float(np.mean(losses[-50:]))))
     return out

@@ -33,7 +33,7 @@ from stable_baselines3.common.type_aliases import DictReplayBufferSamples
 from sb3_colregs.tesac.buffers import FrameReplayBuffer
 from sb3_colregs.tesac.demonstrations import Demonstrator, add_columns, collect_demonstrations, pretrain_actor
 
-__all__ = ["BufferUnion", "DAggerRound", "dagger"]
+__all__ = ["BufferUnion", "DAggerRound", "aggregate_and_clone", "dagger"]
 
 
 class BufferUnion:
@@ -154,21 +154,44 @@ def dagger(
         first = seed + (i - 1) * episodes
         columns = collect_demonstrations(env, episodes, first, rudder_noise, speed_noise, demonstrator,
                                          learner=learner, expert_prob=b, n_columns=n)
-        rows = columns[0].n_steps
-        labelled = FrameReplayBuffer(rows * n, buffer.observation_space, buffer.action_space, device=buffer.device,
-                                     n_envs=n, seed=first)
-        add_columns(model, columns, [buffer], labelled_buffers=[labelled])
-        parts.append(labelled)
-        model.demo_buffer = BufferUnion(parts, seed=first)
-        losses = pretrain_actor(model, bc_steps, batch_size=batch, buffer=model.demo_buffer, loss=bc_loss)
+        transitions, losses, share, gap = aggregate_and_clone(model, columns, parts, first, bc_steps, batch, bc_loss)
         own = [e for col in columns for e in col.episodes if e.seed < first + episodes]
-        proposed = np.concatenate([e.learner_actions for col in columns for e in col.episodes])
-        labels = np.concatenate([e.labels for col in columns for e in col.episodes])
-        mask = ~np.isnan(proposed[:, 0])
-        gap = np.abs(proposed[mask] - labels[mask]).mean(axis=0) if mask.any() else np.full(2, np.nan)
         out.append(DAggerRound(
-            round=i, beta=b, episodes=len(own), transitions=rows * n,
-            success_rate=sum(e.success for e in own) / max(len(own), 1), learner_share=float(mask.mean()),
-            label_gap=(float(gap[0]), float(gap[1])), bc_loss_last=float(np.mean(losses[-50:]))))
+            round=i, beta=b, episodes=len(own), transitions=transitions,
+            success_rate=sum(e.success for e in own) / max(len(own), 1), learner_share=share,
+            label_gap=gap, bc_loss_last=float(np.mean(losses[-50:]))))
     return out
+
+
+def aggregate_and_clone(
+    model: Any, columns: Sequence[Any], parts: list[Any], seed: int, bc_steps: int, batch_size: int, bc_loss: str,
+) -> tuple[int, list[float], float, tuple[float, float]]:
+    """One DAgger round's aggregation (shared by the single-ship and the team DAgger): store the round's executed
+    transitions in the replay buffer and its labelled states in a new buffer, append that to ``parts``, make
+    ``model.demo_buffer`` their union and clone the actor on it.
+
+    :param model: the TESAC model (its ``replay_buffer`` has one column per demonstration column).
+    :param columns: the round's demonstration columns (``learner_actions`` NaN where the expert drove).
+    :param parts: the labelled buffers so far (demonstrations first); the new one is appended in place.
+    :param seed: the round's first reset seed (seeds the new buffer and the union's sampler).
+    :param bc_steps: cloning steps.
+    :param batch_size: cloning minibatch.
+    :param bc_loss: ``"nll"`` or ``"mse"``.
+    :return: (transitions stored, cloning losses, the actor's share of the steps, mean |actor − label| of rudder
+        and speed on the steps the actor drove, measured before this round's cloning).
+    """
+    buffer = model.replay_buffer
+    n = int(getattr(buffer, "n_envs", 1))
+    rows = columns[0].n_steps
+    labelled = FrameReplayBuffer(rows * n, buffer.observation_space, buffer.action_space, device=buffer.device,
+                                 n_envs=n, seed=seed)
+    add_columns(model, columns, [buffer], labelled_buffers=[labelled])
+    parts.append(labelled)
+    model.demo_buffer = BufferUnion(parts, seed=seed)
+    losses = pretrain_actor(model, bc_steps, batch_size=batch_size, buffer=model.demo_buffer, loss=bc_loss)
+    proposed = np.concatenate([e.learner_actions for col in columns for e in col.episodes])
+    labels = np.concatenate([e.labels for col in columns for e in col.episodes])
+    mask = ~np.isnan(proposed[:, 0])
+    gap = np.abs(proposed[mask] - labels[mask]).mean(axis=0) if mask.any() else np.full(2, np.nan)
+    return rows * n, losses, float(mask.mean()), (float(gap[0]), float(gap[1]))
 
