@@ -56,15 +56,37 @@ def test_checkpoint_plays_the_learning_team(name):
         env.step(actions)
 
 
-@pytest.mark.skipif("tesac_area_defense_2v2_dagger_cpu" not in available(), reason="not shipped")
-def test_dagger_checkpoint_reproduces_its_first_evaluation_episode():
-    """The card's evaluation is what the zip does: episode 0 against split_rush (a win in the card) and against
-    direct_rush replayed with the card's seed give the card's outcomes."""
+GOLDEN = [("tesac_area_defense_2v2_dagger_cpu", ("split_rush", "direct_rush")),
+          ("tesac_area_defense_5v5_dagger_cpu", ("split_rush",))]
+
+
+@pytest.mark.parametrize("name,opponents", [pytest.param(n, o, marks=_shipped(n).marks) for n, o in GOLDEN])
+def test_dagger_checkpoint_reproduces_its_first_evaluation_episode(name, opponents):
+    """The card's evaluation is what the zip does: episode 0 against each opponent replayed with the card's seed
+    gives the card's outcome (a win against split_rush for both; direct_rush too for 2 v 2)."""
     from sb3_colregs.teams_training import evaluate_team, learner_policy
 
-    name = "tesac_area_defense_2v2_dagger_cpu"
     c = card(name)
-    for opponent in ("split_rush", "direct_rush"):
+    for opponent in opponents:
         got = evaluate_team(learner_policy(str(checkpoint_path(name))), c["env"], [opponent], 1,
                             seed=c["eval_seed"], **c["env_kwargs"])
         assert got[opponent]["outcomes"] == c["eval_result"][opponent]["outcomes"][:1]
+
+
+def test_5v5_card_beats_random_and_its_zero_shot_start():
+    """What the 5 v 5 card claims, from its own episode lists: the DAgger team wins more held-out episodes than
+    random actions (with disjoint Wilson intervals over all 40) and than the 2 v 2 model it started from."""
+    name = "tesac_area_defense_5v5_dagger_cpu"
+    if name not in available():
+        pytest.skip("not shipped")
+    c = card(name)
+    opponents = ["direct_rush", "split_rush", "evasive", "gap_runner"]
+
+    def wins(table):
+        return sum(table[o]["outcomes"].count("win") for o in opponents)
+
+    n = 4 * c["eval_episodes"]
+    ours, rnd = wins(c["eval_result"]), wins(c["baselines"]["random"])
+    assert wilson_interval(ours, n)[0] > wilson_interval(rnd, n)[1]
+    assert ours > wins(c["init_model_zero_shot"]["eval_result"])
+    assert c["init_model"] == "tesac_area_defense_2v2_dagger_cpu"
