@@ -69,7 +69,7 @@ def test_sigterm_during_training_saves_the_model(tmp_path):
         try:
             train(TrainConfig(algo="tesac", env_id="ColregsStatic-v0", env_kwargs={SHORT!r}, eval_freq=0, save_freq=0,
                               buffer_size=1000, verbose=0, log_folder={str(tmp_path)!r}, n_timesteps=100000,
-                              learning_starts=50))
+                              learning_starts=110))
         except BaseException as exc:
             print(type(exc).__name__)
             sys.exit(3)
