@@ -93,12 +93,7 @@ def rollout_team_copy(env: Any, heuristic: Any, plan: ColumnPlan, learner: TeamL
     :return: one :class:`ColumnRollout` per learning agent (``env.possible_agents`` order) and, per episode,
         ``{"seed", "opponent", "outcome", "steps", "cut"}``.
     """
-    if plan.n_episodes is None and plan.max_steps is None:
-        raise ValueError("ColumnPlan needs n_episodes or max_steps (or both)")
-    if not 0.0 <= plan.expert_prob <= 1.0:
-        raise ValueError(f"ColumnPlan.expert_prob must be in [0, 1], got {plan.expert_prob!r}")
-    if learner is None and plan.expert_prob != 1.0:
-        raise ValueError("ColumnPlan.expert_prob < 1 needs a learner to drive the other steps")
+    plan.check(learner is not None)
     team = env.unwrapped
     agents = list(team.possible_agents)
     rng = np.random.default_rng()

@@ -194,4 +194,3 @@ def aggregate_and_clone(
     mask = ~np.isnan(proposed[:, 0])
     gap = np.abs(proposed[mask] - labels[mask]).mean(axis=0) if mask.any() else np.full(2, np.nan)
     return rows * n, losses, float(mask.mean()), (float(gap[0]), float(gap[1]))
-

@@ -146,6 +146,19 @@ class ColumnPlan:
     speed_noise: float = 0.2
     expert_prob: float = 1.0
 
+    def check(self, with_learner: bool) -> None:
+        """Refuse a plan that cannot be rolled out (shared by the single-ship and the team rollouts).
+
+        :param with_learner: a learner drives the steps the demonstrator does not.
+        :raises ValueError: naming the field.
+        """
+        if self.n_episodes is None and self.max_steps is None:
+            raise ValueError("ColumnPlan needs n_episodes or max_steps (or both)")
+        if not 0.0 <= self.expert_prob <= 1.0:
+            raise ValueError(f"ColumnPlan.expert_prob must be in [0, 1], got {self.expert_prob!r}")
+        if not with_learner and self.expert_prob != 1.0:
+            raise ValueError("ColumnPlan.expert_prob < 1 needs a learner to drive the other steps")
+
 
 @dataclass
 class EpisodeRecord:
@@ -225,12 +238,7 @@ def rollout_column(env: gym.Env, demonstrator: Demonstrator, plan: ColumnPlan,
         draw comes from the column's noise generator, before the step's noise.
     :return: the episodes and the final noise state.
     """
-    if plan.n_episodes is None and plan.max_steps is None:
-        raise ValueError("ColumnPlan needs n_episodes or max_steps (or both)")
-    if not 0.0 <= plan.expert_prob <= 1.0:
-        raise ValueError(f"ColumnPlan.expert_prob must be in [0, 1], got {plan.expert_prob!r}")
-    if learner is None and plan.expert_prob != 1.0:
-        raise ValueError("ColumnPlan.expert_prob < 1 needs a learner to drive the other steps")
+    plan.check(learner is not None)
     rng = np.random.default_rng()
     rng.bit_generator.state = plan.noise_state
     sigma = [plan.rudder_noise, plan.speed_noise]
